@@ -1,0 +1,365 @@
+"""Splitting faces along boundary segments: a planar arrangement per face, built for all faces at
+once with numpy (grid broad phase, eps snapping, half-edges, cycles by pointer jumping)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _util as U
+from .scene import Scene
+
+
+@dataclass
+class Vertices:
+    """Output vertex table: original vertices, then edge splits, then interior points."""
+
+    n_orig: int
+    split_edge: np.ndarray  # (s,) scene edge of each split vertex
+    split_t: np.ndarray  # (s,) parameter along edges[:,0] -> edges[:,1]
+    inner_face: np.ndarray  # (i,) face holding each interior vertex
+    inner_xy: np.ndarray  # (i,2) its coordinates in the face frame
+
+    @property
+    def n(self) -> int:
+        return self.n_orig + len(self.split_t) + len(self.inner_face)
+
+
+@dataclass
+class Graph:
+    """Undirected sub-edges of the arrangement, per face."""
+
+    face: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    constraint: np.ndarray  # bool: not on the face's own boundary
+
+
+@dataclass
+class Cycles:
+    """Face cycles of a graph: half-edges in cycle order, cycle of each, signed area per cycle."""
+
+    he_face: np.ndarray
+    he_u: np.ndarray
+    he_v: np.ndarray
+    he_edge: np.ndarray  # undirected edge index of each half-edge
+    he_cycle: np.ndarray
+    cyc_face: np.ndarray
+    cyc_area: np.ndarray
+    cyc_start: np.ndarray  # offsets into the ordered half-edges (he_* are sorted by cycle)
+
+
+def _point_in_polygon(scene: Scene, face: np.ndarray, xy: np.ndarray, c2d: np.ndarray):
+    """Even-odd inside test and distance to the boundary of points in their faces' polygons."""
+    k = scene.face_sizes[face]
+    rep = np.repeat(np.arange(len(face)), k)
+    c = scene.face_offsets[face][rep] + U.ragged_arange(k)
+    a = c2d[c]
+    b = c2d[scene.corner_next[c]]
+    p = xy[rep]
+    cond = (a[:, 1] > p[:, 1]) != (b[:, 1] > p[:, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xint = a[:, 0] + (p[:, 1] - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+    crossing = cond & (p[:, 0] < xint)
+    inside = np.bincount(rep, weights=crossing, minlength=len(face)) % 2 == 1
+    ab = b - a
+    L2 = np.maximum(U.rowdot(ab, ab), 1e-300)
+    t = np.clip(U.rowdot(p - a, ab) / L2, 0, 1)
+    d = np.linalg.norm(p - (a + ab * t[:, None]), axis=1)
+    dmin = np.full(len(face), np.inf)
+    np.minimum.at(dmin, rep, d)
+    return inside, dmin
+
+
+class Arrangement:
+    """Builds the split of every face that receives boundary segments."""
+
+    def __init__(self, scene: Scene, eps: float):
+        self.scene = scene
+        self.eps = float(eps)
+        self.c2d = scene.corner_2d()
+
+    # -------------------------------------------------------------- graph
+    def build_graph(self, seg_face, q0, q1) -> tuple[Graph, Vertices]:
+        """Sub-edges of face boundaries and constraint segments (2-D, in face frames)."""
+        sc, eps = self.scene, self.eps
+        c2d = self.c2d
+        faces = np.unique(seg_face)
+        k = sc.face_sizes[faces]
+        bc = sc.face_offsets[np.repeat(faces, k)] + U.ragged_arange(k)  # boundary corners
+        nb, nc = len(bc), len(seg_face)
+        it_face = np.concatenate([sc.corner_face[bc], seg_face])
+        it_p0 = np.concatenate([c2d[bc], q0])
+        it_p1 = np.concatenate([c2d[sc.corner_next[bc]], q1])
+        is_b = np.r_[np.ones(nb, bool), np.zeros(nc, bool)]
+        # ---- broad phase: per-face grid
+        nitems = np.bincount(it_face, minlength=sc.n_faces)
+        lo = np.full((sc.n_faces, 2), np.inf)
+        hi = np.full((sc.n_faces, 2), -np.inf)
+        np.minimum.at(lo, it_face, np.minimum(it_p0, it_p1))
+        np.maximum.at(hi, it_face, np.maximum(it_p0, it_p1))
+        ext = np.max(hi - lo, axis=1)
+        G = np.clip(np.ceil(np.sqrt(nitems / 2.0)), 1, 256)
+        h = np.where(np.isfinite(ext), np.maximum(ext / G, eps), 1.0)
+        s, ix, iy = U.segment_cells_2d(
+            it_p0, it_p1, lo[it_face] - eps, h[it_face], np.full(len(it_face), eps)
+        )
+        M = np.int64(1 << 20)
+        key = (it_face[s] * M + ix) * M + iy
+        A, B = U.pairs_in_groups(key, s)
+        keep = ~(is_b[A] & is_b[B])
+        A, B = A[keep], B[keep]
+        # ---- points: constraint end points, face corners, crossings
+        n_pts0 = 2 * nc
+        pt_face = [seg_face, seg_face]
+        pt_xy = [q0, q1]
+        corner_pid = n_pts0 + np.arange(nb)  # point id of each boundary item's start corner
+        pt_face.append(sc.corner_face[bc])
+        pt_xy.append(c2d[bc])
+        # boundary item end point ids: the next corner's point (same face)
+        pos_in_face = U.ragged_arange(k)
+        kk = np.repeat(k, k)
+        nxt_local = np.where(pos_in_face + 1 == kk, -pos_in_face, 1)
+        end_pid_b = corner_pid + nxt_local
+        item_pid0 = np.concatenate([corner_pid, np.arange(nc)])
+        item_pid1 = np.concatenate([end_pid_b, nc + np.arange(nc)])
+        n_pts = n_pts0 + nb
+        rec_item, rec_t, rec_pid = [], [], []
+        P0, P1 = it_p0[A], it_p1[A]
+        Q0, Q1 = it_p0[B], it_p1[B]
+        rA, rB = P1 - P0, Q1 - Q0
+        lA = np.linalg.norm(rA, axis=1)
+        lB = np.linalg.norm(rB, axis=1)
+        den = U.cross2(rA, rB)
+        w = Q0 - P0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = U.cross2(w, rB) / den
+            u = U.cross2(w, rA) / den
+        tolA = eps / np.maximum(lA, 1e-300)
+        tolB = eps / np.maximum(lB, 1e-300)
+        proper = (
+            (np.abs(den) > 1e-12 * lA * lB)
+            & (t > tolA) & (t < 1 - tolA) & (u > tolB) & (u < 1 - tolB)
+        )
+        ip = np.flatnonzero(proper)
+        X = P0[ip] + rA[ip] * t[ip, None]
+        xp = n_pts + np.arange(len(ip))
+        n_pts += len(ip)
+        pt_face.append(it_face[A[ip]])
+        pt_xy.append(X)
+        rec_item += [A[ip], B[ip]]
+        rec_t += [t[ip], u[ip]]
+        rec_pid += [xp, xp]
+        # end points within eps of the other segment (T-junctions, overlaps, touching ends)
+        for (S, S0, rS, lS, items_S), (T_items, T_pid, T_pts) in (
+            ((A, P0, rA, lA, A), (B, item_pid0[B], Q0)),
+            ((A, P0, rA, lA, A), (B, item_pid1[B], Q1)),
+            ((B, Q0, rB, lB, B), (A, item_pid0[A], P0)),
+            ((B, Q0, rB, lB, B), (A, item_pid1[A], P1)),
+        ):
+            L2 = np.maximum(lS * lS, 1e-300)
+            tt = U.rowdot(T_pts - S0, rS) / L2
+            ttc = np.clip(tt, 0, 1)
+            d = np.linalg.norm(S0 + rS * ttc[:, None] - T_pts, axis=1)
+            ok = (d <= eps) & (tt >= -eps / np.maximum(lS, 1e-300)) & (tt <= 1 + eps / np.maximum(lS, 1e-300))
+            rec_item.append(items_S[ok])
+            rec_t.append(ttc[ok])
+            rec_pid.append(T_pid[ok])
+        # own end points of constraints
+        ci = nb + np.arange(nc)
+        rec_item += [ci, ci]
+        rec_t += [np.zeros(nc), np.ones(nc)]
+        rec_pid += [np.arange(nc), nc + np.arange(nc)]
+        rec_item = np.concatenate(rec_item)
+        rec_t = np.concatenate(rec_t)
+        rec_pid = np.concatenate(rec_pid)
+        pt_face = np.concatenate(pt_face)
+        pt_xy = np.concatenate(pt_xy)
+        # ---- boundary splits: global per scene edge, shared by every face using that edge
+        onb = is_b[rec_item]
+        bcorner = bc[rec_item[onb]]
+        eid = sc.corner_edge[bcorner]
+        fwd = sc.corner_edge_forward[bcorner]
+        te = np.where(fwd, rec_t[onb], 1 - rec_t[onb])
+        Ecnt = len(sc.edges)
+        used_e = np.unique(sc.corner_edge[bc])
+        all_e = np.concatenate([eid, used_e, used_e])
+        all_t = np.concatenate([te, np.zeros(len(used_e)), np.ones(len(used_e))])
+        o = np.lexsort((all_t, all_e))
+        all_e, all_t = all_e[o], all_t[o]
+        Vv = sc.vertices
+        elen = np.linalg.norm(Vv[sc.edges[:, 1]] - Vv[sc.edges[:, 0]], axis=1)
+        brk = np.r_[True, (all_e[1:] != all_e[:-1]) | ((all_t[1:] - all_t[:-1]) * elen[all_e[1:]] > eps)]
+        cl = np.cumsum(brk) - 1
+        inv_o = np.empty_like(o)
+        inv_o[o] = np.arange(len(o))
+        # cluster parameter: 0 or 1 when the cluster holds an end point, else its first value
+        ncl = int(cl[-1]) + 1
+        cl_e = all_e[brk]
+        cl_t = all_t[brk].copy()
+        has1 = np.zeros(ncl, bool)
+        has1[cl[all_t == 1.0]] = True
+        has0 = np.zeros(ncl, bool)
+        has0[cl[all_t == 0.0]] = True
+        cl_t[has1] = 1.0
+        cl_t[has0] = 0.0
+        is_split = ~(has0 | has1)
+        split_ids = np.cumsum(is_split) - 1
+        n0 = len(Vv)
+        cl_vid = np.where(
+            has0, sc.edges[cl_e, 0], np.where(has1, sc.edges[cl_e, 1], n0 + split_ids)
+        )
+        vtab_split_e = cl_e[is_split]
+        vtab_split_t = cl_t[is_split]
+        n_split = int(is_split.sum())
+        # point final ids
+        pid_final = np.full(n_pts, -1, dtype=np.int64)
+        rec_cl = cl[inv_o[: len(eid)]]
+        bp = rec_pid[onb]
+        cand = cl_vid[rec_cl]
+        # a point on several boundary edges takes the smallest id
+        tmp = np.full(n_pts, np.iinfo(np.int64).max)
+        np.minimum.at(tmp, bp, cand)
+        hasb = tmp != np.iinfo(np.int64).max
+        pid_final[hasb] = tmp[hasb]
+        # corners are original vertices
+        pid_final[corner_pid] = sc.corner_verts[bc]
+        rest = np.flatnonzero(pid_final < 0)
+        g = eps * 0.5
+        qk = np.round(pt_xy[rest] / g).astype(np.int64)
+        keyr = np.stack([pt_face[rest], qk[:, 0], qk[:, 1]], axis=1)
+        uk, first, inv = np.unique(keyr, axis=0, return_index=True, return_inverse=True)
+        pid_final[rest] = n0 + n_split + inv.ravel()
+        inner_face = pt_face[rest[first]]
+        inner_xy = pt_xy[rest[first]]
+        verts = Vertices(n0, vtab_split_e, vtab_split_t, inner_face, inner_xy)
+        # ---- sub-edges of constraints
+        cr = ~onb
+        ci_, ct_, cp_ = rec_item[cr], rec_t[cr], pid_final[rec_pid[cr]]
+        o2 = np.lexsort((ct_, ci_))
+        ci_, ct_, cp_ = ci_[o2], ct_[o2], cp_[o2]
+        same = ci_[1:] == ci_[:-1]
+        su, sv = cp_[:-1][same], cp_[1:][same]
+        sface = it_face[ci_[:-1][same]]
+        mid_xy = 0.5 * (pt_xy_of(verts, sc, sface, su, self.c2d) + pt_xy_of(verts, sc, sface, sv, self.c2d))
+        good = su != sv
+        inside, dmin = _point_in_polygon(sc, sface, mid_xy, self.c2d)
+        good &= inside & (dmin > 0.5 * eps)
+        su, sv, sface = su[good], sv[good], sface[good]
+        # ---- sub-edges of face boundaries (with every split of their scene edge)
+        bcs = bc
+        e_b = sc.corner_edge[bcs]
+        cl_first = np.searchsorted(cl_e, e_b, side="left")
+        cl_last = np.searchsorted(cl_e, e_b, side="right")
+        cnt = cl_last - cl_first - 1
+        rr = np.repeat(np.arange(len(bcs)), cnt)
+        j = cl_first[rr] + U.ragged_arange(cnt)
+        bu, bv = cl_vid[j], cl_vid[j + 1]
+        bface = sc.corner_face[bcs][rr]
+        gface = np.concatenate([bface, sface])
+        gu = np.concatenate([bu, su])
+        gv = np.concatenate([bv, sv])
+        gcon = np.r_[np.zeros(len(bu), bool), np.ones(len(su), bool)]
+        # unique undirected edges per face (boundary copies win)
+        lo_, hi_ = np.minimum(gu, gv), np.maximum(gu, gv)
+        keyg = np.stack([gface, lo_, hi_], axis=1)
+        order = np.lexsort((gcon, hi_, lo_, gface))
+        keyg = keyg[order]
+        firstg = np.r_[True, np.any(keyg[1:] != keyg[:-1], axis=1)]
+        sel = order[firstg]
+        graph = Graph(gface[sel], lo_[sel], hi_[sel], gcon[sel])
+        return graph, verts
+
+    # -------------------------------------------------------------- cycles
+    def cycles(self, graph: Graph, verts: Vertices) -> Cycles:
+        """Remove dangling edges, then trace the face cycles of the graph."""
+        sc = self.scene
+        f, u, v, con = graph.face, graph.u, graph.v, graph.constraint
+        eidx = np.arange(len(f))
+        NV = np.int64(verts.n + 1)
+        for _ in range(10000):
+            ku = f * NV + u
+            kv = f * NV + v
+            allk = np.concatenate([ku, kv])
+            uk, inv = np.unique(allk, return_inverse=True)
+            deg = np.bincount(inv.ravel())
+            du = deg[inv[: len(f)]]
+            dv = deg[inv[len(f):]]
+            dead = (du < 2) | (dv < 2)
+            if not dead.any():
+                break
+            k_ = ~dead
+            f, u, v, con, eidx = f[k_], u[k_], v[k_], con[k_], eidx[k_]
+        m = len(f)
+        hf = np.concatenate([f, f])
+        hu = np.concatenate([u, v])
+        hv = np.concatenate([v, u])
+        he = np.concatenate([eidx, eidx])
+        xy_u = pt_xy_of(verts, sc, hf, hu, self.c2d)
+        xy_v = pt_xy_of(verts, sc, hf, hv, self.c2d)
+        dvec = xy_v - xy_u
+        ang = np.arctan2(dvec[:, 1], dvec[:, 0])
+        korig = hf * NV + hu
+        o = np.lexsort((ang, korig))
+        # position of each half-edge in the angular order around its origin
+        ko = korig[o]
+        start = np.r_[True, ko[1:] != ko[:-1]]
+        gs = np.maximum.accumulate(np.where(start, np.arange(len(o)), 0))
+        gsize = np.diff(np.r_[np.flatnonzero(start), len(o)])
+        gsz = np.repeat(gsize, gsize)
+        pos = np.arange(len(o)) - gs
+        prev_in_ccw = o[gs + (pos - 1) % gsz]
+        rank = np.empty(len(o), dtype=np.int64)
+        rank[o] = np.arange(len(o))
+        twin = np.r_[np.arange(m, 2 * m), np.arange(m)]
+        # next(h) = the half-edge leaving h's head just before twin(h) in counter-clockwise order
+        nxt = prev_in_ccw[rank[twin]]
+        # cycle labels by pointer jumping (min index in the orbit)
+        lab = np.arange(2 * m)
+        jump = nxt.copy()
+        steps = 0
+        while (1 << steps) < 2 * m + 2:
+            lab = np.minimum(lab, lab[jump])
+            jump = jump[jump]
+            steps += 1
+        # rank along each cycle: steps from its leader, by list ranking over predecessors
+        is_leader = lab == np.arange(2 * m)
+        pr = np.empty(2 * m, dtype=np.int64)
+        pr[nxt] = np.arange(2 * m)
+        pr[is_leader] = np.flatnonzero(is_leader)
+        d = np.where(is_leader, 0, 1).astype(np.int64)
+        while not np.array_equal(pr, pr[pr]):
+            d = d + d[pr]
+            pr = pr[pr]
+        order = np.lexsort((d, lab))
+        hf, hu, hv, he, lab = hf[order], hu[order], hv[order], he[order], lab[order]
+        xy_u, xy_v = xy_u[order], xy_v[order]
+        cstart = np.flatnonzero(np.r_[True, lab[1:] != lab[:-1]])
+        cyc_id = np.cumsum(np.r_[True, lab[1:] != lab[:-1]]) - 1
+        cr = U.cross2(xy_u, xy_v)
+        area = 0.5 * np.bincount(cyc_id, weights=cr)
+        return Cycles(hf, hu, hv, he, cyc_id, hf[cstart], area, cstart)
+
+
+def pt_xy_of(verts: Vertices, sc: Scene, face: np.ndarray, vid: np.ndarray, c2d) -> np.ndarray:
+    """2-D coordinates of output vertices in the frames of the given faces."""
+    out = np.empty((len(vid), 2))
+    n0 = verts.n_orig
+    ns = len(verts.split_t)
+    P3 = np.empty((len(vid), 3))
+    orig = vid < n0
+    P3[orig] = sc.vertices[vid[orig]]
+    spl = (vid >= n0) & (vid < n0 + ns)
+    si = vid[spl] - n0
+    e = verts.split_edge[si]
+    t = verts.split_t[si]
+    P3[spl] = sc.vertices[sc.edges[e, 0]] * (1 - t)[:, None] + sc.vertices[sc.edges[e, 1]] * t[:, None]
+    inn = vid >= n0 + ns
+    o, ax, ay = sc.face_frame
+    pn = ~inn
+    d = P3[pn] - o[face[pn]]
+    out[pn, 0] = U.rowdot(d, ax[face[pn]])
+    out[pn, 1] = U.rowdot(d, ay[face[pn]])
+    out[inn] = verts.inner_xy[vid[inn] - n0 - ns]
+    return out

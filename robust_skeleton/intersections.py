@@ -1,0 +1,148 @@
+"""Intersection elements (seed 5.6): i-edges where faces cross or touch, i-vertices where face
+edges pierce faces. Broad phase on a 3-D grid, exact float64 triangle-triangle with eps."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _util as U
+from .scene import Scene
+
+
+@dataclass
+class IElements:
+    edge_p0: np.ndarray  # (k,3) i-edge end points
+    edge_p1: np.ndarray
+    edge_faces: np.ndarray  # (k,2) the two faces whose planes hold the i-edge
+    vert_edge: np.ndarray  # (v,) scene edge id of each i-vertex
+    vert_t: np.ndarray  # (v,) parameter along the edge (edges[:,0] -> edges[:,1])
+    vert_face: np.ndarray  # (v,) the face pierced
+    n_pairs_tested: int
+
+
+def _grid_pairs(tv: np.ndarray, ids: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    lo = tv[ids].min(1) - eps
+    hi = tv[ids].max(1) + eps
+    ext = np.max(hi - lo, axis=1)
+    h = max(2.0 * float(np.median(ext)), 1e-300)
+    budget = 24 * len(ids) + 1000
+    for _ in range(12):
+        base = lo.min(0)
+        il = np.floor((lo - base) / h).astype(np.int64)
+        ih = np.floor((hi - base) / h).astype(np.int64)
+        cnt = np.prod(ih - il + 1, axis=1)
+        if cnt.sum() <= budget:
+            break
+        h *= 1.6
+    n = ih - il + 1
+    item = np.repeat(np.arange(len(ids)), cnt)
+    r = U.ragged_arange(cnt)
+    nx, ny = np.repeat(n[:, 0], cnt), np.repeat(n[:, 1], cnt)
+    cx = np.repeat(il[:, 0], cnt) + r % nx
+    cy = np.repeat(il[:, 1], cnt) + (r // nx) % ny
+    cz = np.repeat(il[:, 2], cnt) + r // (nx * ny)
+    M = np.int64(1 << 20)
+    key = (cx * M + cy) * M + cz
+    a, b = U.pairs_in_groups(key, item)
+    # bounding boxes must overlap
+    ok = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
+    return ids[a[ok]], ids[b[ok]]
+
+
+def _cross_points(T: np.ndarray, n: np.ndarray, q: np.ndarray, eps: float):
+    """Points where triangles T cross the planes (n unit, through q): 6 candidates (3 edge
+    crossings, 3 vertices on the plane) with validity, plus per-edge parameters."""
+    d = np.einsum("mkj,mj->mk", T - q[:, None, :], n)
+    d = np.where(np.abs(d) <= eps, 0.0, d)
+    dj = np.roll(d, -1, axis=1)
+    Tj = np.roll(T, -1, axis=1)
+    cross = d * dj < 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        alpha = np.where(cross, d / (d - dj), 0.0)
+    pe = T + (Tj - T) * alpha[..., None]
+    pts = np.concatenate([pe, T], axis=1)
+    valid = np.concatenate([cross, d == 0], axis=1)
+    return d, pts, valid, alpha, cross
+
+
+def compute_ielements(scene: Scene, eps: float, tri_ids: np.ndarray) -> IElements:
+    """All i-edges and i-vertices between non-adjacent, non-coplanar triangles."""
+    tris, tface, treal = scene.triangles
+    tv = scene.tri_vertices
+    a, b = _grid_pairs(tv, tri_ids, eps)
+    # drop pairs in one face or sharing a (welded) vertex: they meet along their common boundary
+    w = scene.weld[scene.corner_verts[tris]]
+    keep = tface[a] != tface[b]
+    share = np.zeros(len(a), dtype=bool)
+    for i in range(3):
+        for j in range(3):
+            share |= w[a, i] == w[b, j]
+    keep &= ~share
+    a, b = a[keep], b[keep]
+    A, B = tv[a], tv[b]
+    nA = U.normalize(np.cross(A[:, 1] - A[:, 0], A[:, 2] - A[:, 0]))
+    nB = U.normalize(np.cross(B[:, 1] - B[:, 0], B[:, 2] - B[:, 0]))
+    dA, pA, vA, alA, crA = _cross_points(A, nB, B[:, 0], eps)
+    dB, pB, vB, alB, crB = _cross_points(B, nA, A[:, 0], eps)
+    coplanar = (dA == 0).all(1) | (dB == 0).all(1)
+    sepA = (dA > 0).all(1) | (dA < 0).all(1)
+    sepB = (dB > 0).all(1) | (dB < 0).all(1)
+    cand = ~coplanar & ~sepA & ~sepB & vA.any(1) & vB.any(1)
+    idx = np.flatnonzero(cand)
+    L = np.cross(nA[idx], nB[idx])
+    L = U.normalize(L)
+    sA = np.einsum("mkj,mj->mk", pA[idx], L)
+    sB = np.einsum("mkj,mj->mk", pB[idx], L)
+    big = 1e300
+    aminv = np.where(vA[idx], sA, big).min(1)
+    amaxv = np.where(vA[idx], sA, -big).max(1)
+    bminv = np.where(vB[idx], sB, big).min(1)
+    bmaxv = np.where(vB[idx], sB, -big).max(1)
+    lo = np.maximum(aminv, bminv)
+    hi = np.minimum(amaxv, bmaxv)
+    ok = hi >= lo - eps
+    idx, L, sA, sB, lo, hi = idx[ok], L[ok], sA[ok], sB[ok], lo[ok], hi[ok]
+    # end points: the candidate points whose parameter attains lo / hi
+    allp = np.concatenate([pA[idx], pB[idx]], axis=1)
+    alls = np.concatenate(
+        [np.where(vA[idx], sA, np.nan), np.where(vB[idx], sB, np.nan)], axis=1
+    )
+    i_lo = np.nanargmin(np.abs(alls - lo[:, None]), axis=1)
+    i_hi = np.nanargmin(np.abs(alls - hi[:, None]), axis=1)
+    r = np.arange(len(idx))
+    p0 = allp[r, i_lo]
+    p1 = allp[r, i_hi]
+    seg_ok = np.linalg.norm(p1 - p0, axis=1) > eps
+    ef = np.stack([tface[a[idx]], tface[b[idx]]], axis=1)
+    # i-vertices: edge crossings of one triangle that lie inside the other (within the overlap)
+    vE, vT, vF = [], [], []
+    for tri_ids_side, other, s_side, cr, al in (
+        (a[idx], b[idx], sA, crA[idx], alA[idx]),
+        (b[idx], a[idx], sB, crB[idx], alB[idx]),
+    ):
+        inside = cr & (s_side[:, :3] >= lo[:, None] - eps) & (s_side[:, :3] <= hi[:, None] + eps)
+        rr, kk = np.nonzero(inside & treal[tri_ids_side])
+        t_ = tri_ids_side[rr]
+        c0 = tris[t_, kk]
+        c1 = tris[t_, (kk + 1) % 3]
+        fwd = scene.corner_next[c0] == c1
+        corner = np.where(fwd, c0, c1)
+        eid = scene.corner_edge[corner]
+        alpha = al[rr, kk]
+        # alpha runs from corner c0 to c1; express it along edges[:,0] -> edges[:,1]
+        v0 = scene.corner_verts[c0]
+        t_edge = np.where(v0 == scene.edges[eid, 0], alpha, 1 - alpha)
+        vE.append(eid)
+        vT.append(t_edge)
+        vF.append(tface[other[rr]])
+    return IElements(
+        p0[seg_ok],
+        p1[seg_ok],
+        ef[seg_ok],
+        np.concatenate(vE),
+        np.concatenate(vT),
+        np.concatenate(vF),
+        int(len(a)),
+    )

@@ -1,0 +1,198 @@
+"""Lights as skeleton generators: the sun fixes the line direction, a point lamp fixes a point."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _util as U
+
+
+def _closest_on_edge(G, dirs, A, B):
+    """Parameter t on edge AB closest to the line G + s dirs, and the distance between the lines."""
+    u = dirs
+    v = B - A
+    w0 = G - A
+    a = U.rowdot(u, u)
+    b = U.rowdot(u, v)
+    c = U.rowdot(v, v)
+    d = U.rowdot(u, w0)
+    e = U.rowdot(v, w0)
+    den = a * c - b * b
+    ok = den > 1e-12 * a * c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (b * e - c * d) / den
+        t = (a * e - b * d) / den
+    p1 = G + u * np.where(ok, s, 0)[:, None]
+    p2 = A + v * np.where(ok, t, 0)[:, None]
+    dist = np.where(ok, np.linalg.norm(p1 - p2, axis=1), np.inf)
+    return np.where(ok, t, np.nan), dist
+
+
+@dataclass(frozen=True)
+class Sun:
+    """A directional light. ``direction`` is the way the light travels (Blender: the sun's local -Z)."""
+
+    direction: tuple[float, float, float]
+
+    def __post_init__(self):
+        d = np.asarray(self.direction, dtype=np.float64).reshape(-1)
+        if d.shape != (3,) or not np.isfinite(d).all():
+            raise ValueError(f"Sun direction must be 3 finite numbers, got {self.direction!r}")
+        if np.linalg.norm(d) < 1e-12:
+            raise ValueError("Sun direction is zero: give the way the light travels, e.g. (0, 0, -1)")
+
+    @property
+    def d(self) -> np.ndarray:
+        d = np.asarray(self.direction, dtype=np.float64)
+        return d / np.linalg.norm(d)
+
+    def travel(self, P: np.ndarray) -> np.ndarray:
+        """Unit direction in which light travels at points P."""
+        return np.broadcast_to(self.d, P.shape).copy()
+
+    def distance(self, P: np.ndarray) -> np.ndarray:
+        """Distance from P back to the light along the ray (inf for the sun)."""
+        return np.full(len(P), np.inf)
+
+    def plane_side(self, normals: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """n . travel for planes (normal, point): the light sees the front when negative."""
+        return normals @ self.d
+
+    def wedge_normals(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Normal of the plane holding all light rays that meet segment ab."""
+        return np.cross(b - a, self.d)
+
+    def generator_equations(self) -> np.ndarray:
+        """Linear Pluecker equations of the light's line set (2 rows: the direction is fixed)."""
+        from .predicates import direction_equations
+
+        return direction_equations(self.d)
+
+    def edge_on(self, normals, points, diam, eps):
+        """Faces that the light sees edge-on (within eps)."""
+        return np.abs(normals @ self.d) * diam <= eps
+
+    def generator_equations_normalized(self, center, scale):
+        return self.generator_equations()
+
+    def same_ray(self, P, Q):
+        return np.ones(len(P), dtype=bool)
+
+    def project_to_edge(self, G, A, B):
+        """Parameter on AB met by the light line through G, and that line's distance to AB."""
+        return _closest_on_edge(G, self.travel(G), A, B)
+
+    def chart_segments(self, p0, p1, eps):
+        """Segments seen from the light in 2-D charts: (segment index, (chart, start), (chart, end),
+        pad). For the sun: one chart, the plane orthogonal to the direction."""
+        ax, ay = U.orthonormal_axes(self.d[None, :])
+        B = np.stack([ax[0], ay[0]], axis=1)
+        n = len(p0)
+        z = np.zeros(n, dtype=np.int64)
+        return np.arange(n), (z, p0 @ B), (z, p1 @ B), np.full(n, eps)
+
+    def key(self) -> str:
+        return "sun"
+
+
+@dataclass(frozen=True)
+class PointLight:
+    """A point lamp at ``position``: a vertex that belongs to no face and never blocks."""
+
+    position: tuple[float, float, float]
+
+    def __post_init__(self):
+        p = np.asarray(self.position, dtype=np.float64).reshape(-1)
+        if p.shape != (3,) or not np.isfinite(p).all():
+            raise ValueError(f"PointLight position must be 3 finite numbers, got {self.position!r}")
+
+    @property
+    def p(self) -> np.ndarray:
+        return np.asarray(self.position, dtype=np.float64)
+
+    def travel(self, P: np.ndarray) -> np.ndarray:
+        return U.normalize(P - self.p)
+
+    def distance(self, P: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(P - self.p, axis=1)
+
+    def plane_side(self, normals: np.ndarray, points: np.ndarray) -> np.ndarray:
+        return U.rowdot(normals, points - self.p)
+
+    def wedge_normals(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return np.cross(a - self.p, b - self.p)
+
+    def generator_equations(self) -> np.ndarray:
+        from .predicates import point_equations
+
+        return point_equations(self.p)
+
+    def edge_on(self, normals, points, diam, eps):
+        return np.abs(U.rowdot(normals, points - self.p)) <= eps
+
+    def generator_equations_normalized(self, center, scale):
+        from .predicates import point_equations
+
+        return point_equations((self.p - center) / scale)
+
+    def same_ray(self, P, Q):
+        return U.rowdot(P - self.p, Q - self.p) > 0
+
+    def project_to_edge(self, G, A, B):
+        return _closest_on_edge(G, G - self.p, A, B)
+
+    def chart_segments(self, p0, p1, eps):
+        """Segments seen from the lamp on the six faces of a cube around it (gnomonic charts, in
+        which segments stay segments). A segment is clipped to each face's pyramid it enters."""
+        a0 = p0 - self.p
+        a1 = p1 - self.p
+        n = len(p0)
+        idx, ch, c0, c1, pad = [], [], [], [], []
+        r = np.minimum(np.linalg.norm(a0, axis=1), np.linalg.norm(a1, axis=1))
+        for k in range(3):
+            o1, o2 = (k + 1) % 3, (k + 2) % 3
+            for sgn in (1.0, -1.0):
+                lo = np.zeros(n)
+                hi = np.ones(n)
+                # constraints c(t) = c0 + t (c1 - c0) >= 0 (slightly widened for robustness)
+                for cfun in (
+                    lambda x: sgn * x[:, k] - x[:, o1],
+                    lambda x: sgn * x[:, k] + x[:, o1],
+                    lambda x: sgn * x[:, k] - x[:, o2],
+                    lambda x: sgn * x[:, k] + x[:, o2],
+                ):
+                    v0 = cfun(a0) + 1e-9 * r
+                    v1 = cfun(a1) + 1e-9 * r
+                    dv = v1 - v0
+                    with np.errstate(divide="ignore", invalid="ignore"):
+                        tc = -v0 / dv
+                    up = dv > 0
+                    dn = dv < 0
+                    lo = np.where(up, np.maximum(lo, tc), lo)
+                    hi = np.where(dn, np.minimum(hi, tc), hi)
+                    hi = np.where((dv == 0) & (v0 < 0), -1.0, hi)
+                sel = np.flatnonzero(hi >= lo)
+                if sel.size == 0:
+                    continue
+                q0 = a0[sel] + (a1[sel] - a0[sel]) * lo[sel, None]
+                q1 = a0[sel] + (a1[sel] - a0[sel]) * hi[sel, None]
+                w0 = np.maximum(sgn * q0[:, k], 1e-300)
+                w1 = np.maximum(sgn * q1[:, k], 1e-300)
+                good = (sgn * q0[:, k] > 0) & (sgn * q1[:, k] > 0)
+                sel, q0, q1, w0, w1 = sel[good], q0[good], q1[good], w0[good], w1[good]
+                idx.append(sel)
+                ch.append(np.full(len(sel), 2 * k + (sgn < 0), dtype=np.int64))
+                c0.append(np.stack([q0[:, o1] / w0, q0[:, o2] / w0], axis=1))
+                c1.append(np.stack([q1[:, o1] / w1, q1[:, o2] / w1], axis=1))
+                pad.append(np.minimum(4 * eps / np.maximum(np.minimum(w0, w1), 1e-300), 0.5))
+        if not idx:
+            z = np.zeros(0, dtype=np.int64)
+            e2 = np.zeros((0, 2))
+            return z, (z, e2), (z, e2), np.zeros(0)
+        ch = np.concatenate(ch)
+        return np.concatenate(idx), (ch, np.concatenate(c0)), (ch, np.concatenate(c1)), np.concatenate(pad)
+
+    def key(self) -> str:
+        return "point"

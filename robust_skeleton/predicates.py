@@ -1,0 +1,215 @@
+"""Float64 predicates of the robust skeleton: interval Pluecker side tests, stab classification,
+vertex slices and the dimension of the line set of a generator set (seed 5.1, 5.2, 5.5, App. C).
+
+All functions are vectorised over leading array axes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import _util as U
+
+# a conservative bound of the relative rounding error of the few float64 operations below
+_GAMMA = 16 * np.finfo(np.float64).eps
+
+# stab classes (seed 5.5.2)
+MISS, FULL, EDGE, VERTEX, MULTI = 0, 1, 2, 3, 4
+STAB_NAMES = {MISS: "miss", FULL: "FullStab", EDGE: "EdgeStab", VERTEX: "VertexStab", MULTI: "MultiStab"}
+
+
+def plucker(p: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Pluecker coordinates (u, p x u) of the lines through points p with directions u."""
+    return np.concatenate([u, np.cross(p, u)], axis=-1)
+
+
+def side(l1: np.ndarray, l2: np.ndarray) -> np.ndarray:
+    """Permuted inner product l1 . l2: zero iff the lines meet (or are parallel)."""
+    return np.sum(l1[..., :3] * l2[..., 3:] + l1[..., 3:] * l2[..., :3], axis=-1)
+
+
+def side_interval(p1, u1, p2, u2) -> tuple[np.ndarray, np.ndarray]:
+    """Interval [lo, hi] that surely holds the exact side product of two lines given by point and
+    direction (computed as (p1 - p2) . (u1 x u2), with a rounding-error bound)."""
+    d = p1 - p2
+    c = np.cross(u1, u2)
+    s = np.sum(d * c, axis=-1)
+    mag = np.linalg.norm(d, axis=-1) * np.linalg.norm(u1, axis=-1) * np.linalg.norm(u2, axis=-1)
+    err = _GAMMA * (mag + np.abs(s))
+    return s - err, s + err
+
+
+def side_sign(p1, u1, p2, u2, eps: float) -> np.ndarray:
+    """Epsilon side test: +1 / -1 when the lines pass each other farther than eps apart on that
+    side, 0 when they come within eps (the second line is fattened by eps)."""
+    lo, hi = side_interval(p1, u1, p2, u2)
+    w = eps * np.linalg.norm(np.cross(u1, u2), axis=-1)
+    out = np.zeros(lo.shape, dtype=np.int8)
+    out[lo > w] = 1
+    out[hi < -w] = -1
+    return out
+
+
+def classify_stab(
+    p: np.ndarray, u: np.ndarray, tri: np.ndarray, real: np.ndarray, eps: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Classify lines (p, u) against triangles tri (m,3,3) whose edges flagged ``real`` (m,3) are
+    face edges (unflagged edges are diagonals inside a polygon, which never stop a line).
+
+    Returns (class, element): FULL (the face blocks), EDGE (element = triangle edge index 0..2 that
+    the line grazes), VERTEX (element = triangle corner 0..2), MULTI (the line lies in the face's
+    plane, or the face is smaller than eps) or MISS. Orientation plays no part.
+    """
+    m = len(tri)
+    cls = np.full(m, MISS, dtype=np.int8)
+    elem = np.full(m, -1, dtype=np.int8)
+    if m == 0:
+        return cls, elem
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    n = np.cross(b - a, c - a)
+    nn = np.linalg.norm(n, axis=1)
+    un = np.linalg.norm(u, axis=1)
+    diam = np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
+    cosang = np.abs(U.rowdot(n, u)) / np.maximum(nn * un, 1e-300)
+    # line in the face's plane (the face is seen edge-on) or a face smaller than eps
+    plane_dist = np.abs(U.rowdot(n, p - a)) / np.maximum(nn, 1e-300)
+    edge_on = cosang * diam <= eps
+    tiny = diam <= eps
+    multi = (tiny | edge_on) & ((plane_dist <= eps + diam) | tiny)
+    s = np.stack(
+        [side_sign(p, u, tri[:, k], tri[:, (k + 1) % 3] - tri[:, k], eps) for k in range(3)], axis=1
+    )
+    pos = (s > 0).sum(1)
+    neg = (s < 0).sum(1)
+    zero = s == 0
+    inside = ((pos == 0) | (neg == 0)) & ~multi & ~edge_on
+    zr = zero & real
+    nzr = zr.sum(1)
+    full = inside & (nzr == 0) & ((pos > 0) | (neg > 0))
+    cls[full] = FULL
+    e1 = inside & (nzr == 1)
+    cls[e1] = EDGE
+    elem[e1] = np.argmax(zr[e1], axis=1)
+    v2 = inside & (nzr >= 2)
+    # the corner shared by two grazed edges k and k-1 is corner k
+    zz = zr & np.roll(zr, 1, axis=1)
+    cls[v2] = VERTEX
+    elem[v2] = np.argmax(zz[v2], axis=1)
+    cls[multi] = MULTI
+    return cls, elem
+
+
+def slices_cover(
+    group: np.ndarray, start: np.ndarray, width: np.ndarray, n_groups: int, tol: float = 1e-9
+) -> np.ndarray:
+    """Whether, for each group, the angular slices [start, start + width] cover the full circle."""
+    TWO_PI = 2 * np.pi
+    s = np.mod(start, TWO_PI)
+    e = s + np.clip(width, 0, TWO_PI)
+    wrap = e > TWO_PI
+    g = np.concatenate([group, group[wrap]])
+    s2 = np.concatenate([s, np.zeros(wrap.sum())])
+    e2 = np.concatenate([np.minimum(e, TWO_PI), e[wrap] - TWO_PI])
+    covered = np.zeros(n_groups, dtype=bool)
+    if g.size == 0:
+        return covered
+    o = np.lexsort((s2, g))
+    g, s2, e2 = g[o], s2[o], e2[o]
+    first = np.r_[True, g[1:] != g[:-1]]
+    off = g * 10.0
+    runmax = np.maximum.accumulate(e2 + off) - off
+    prev = np.r_[0.0, runmax[:-1]]
+    prev[first] = 0.0
+    gap = s2 > prev + tol
+    bad = np.zeros(n_groups, dtype=bool)
+    np.logical_or.at(bad, g, gap)
+    last = np.r_[g[1:] != g[:-1], True]
+    endok = np.zeros(n_groups, dtype=bool)
+    endok[g[last]] = runmax[last] >= TWO_PI - tol
+    present = np.zeros(n_groups, dtype=bool)
+    present[g] = True
+    covered = present & ~bad & endok
+    return covered
+
+
+def vertex_slices(
+    u: np.ndarray, v: np.ndarray, prev: np.ndarray, nxt: np.ndarray, convex: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Angular slice (start, width) of each face corner at vertex v, seen along direction u (seed
+    5.5.4). prev/nxt are the corner's neighbouring vertices; convex tells whether the corner is
+    convex within its own face. Edge-on faces give zero-width slices."""
+    ax, ay = U.orthonormal_axes(U.normalize(u))
+    a, b = prev - v, nxt - v
+    w = U.normalize(a) + U.normalize(b)
+    w = np.where(convex[:, None], w, -w)
+
+    def ang(x):
+        return np.arctan2(U.rowdot(x, ay), U.rowdot(x, ax))
+
+    ta, tb, tw = ang(a), ang(b), ang(w)
+    width_ab = np.mod(tb - ta, 2 * np.pi)
+    # sector from a to b (counter-clockwise) contains w ?
+    inside = np.mod(tw - ta, 2 * np.pi) <= width_ab
+    start = np.where(inside, ta, tb)
+    width = np.where(inside, width_ab, 2 * np.pi - width_ab)
+    pa = np.hypot(U.rowdot(a, ax), U.rowdot(a, ay))
+    pb = np.hypot(U.rowdot(b, ax), U.rowdot(b, ay))
+    flat = np.abs(U.cross2(np.stack([U.rowdot(a, ax), U.rowdot(a, ay)], 1),
+                           np.stack([U.rowdot(b, ax), U.rowdot(b, ay)], 1))) <= 1e-12 * pa * pb
+    width = np.where(flat & (np.abs(np.mod(tb - ta, 2 * np.pi) - np.pi) > 1e-9), 0.0, width)
+    return start, width
+
+
+# ----------------------------------------------------------------- line sets of generators
+def point_equations(p: np.ndarray) -> np.ndarray:
+    """3 linear Pluecker equations of the lines through point p: m - p x u = 0."""
+    px = np.array([[0, -p[2], p[1]], [p[2], 0, -p[0]], [-p[1], p[0], 0]], dtype=np.float64)
+    return np.concatenate([-px, np.eye(3)], axis=1)
+
+
+def direction_equations(d: np.ndarray) -> np.ndarray:
+    """Linear Pluecker equations of the lines with direction d: u x d = 0 (rank 2)."""
+    dx = np.array([[0, -d[2], d[1]], [d[2], 0, -d[0]], [-d[1], d[0], 0]], dtype=np.float64)
+    return np.concatenate([-dx, np.zeros((3, 3))], axis=1)
+
+
+def edge_equations(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """One linear equation per edge (rows (..., 6)): the line meets the edge's supporting line."""
+    e = plucker(a, b - a)
+    return np.concatenate([e[..., 3:], e[..., :3]], axis=-1)
+
+
+def variety_dimension(eqs: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
+    """Dimension of the set of real lines satisfying stacked linear equations eqs (..., k, 6):
+    the null space of the equations meets the Pluecker quadric u . m = 0 (seed App. C).
+    Returns -1 for an empty set."""
+    eqs = np.asarray(eqs, dtype=np.float64)
+    shp = eqs.shape[:-2]
+    A = eqs.reshape(-1, eqs.shape[-2], 6)
+    A = A / np.maximum(np.linalg.norm(A, axis=2, keepdims=True), 1e-300)
+    # pad to 6 rows so that the SVD gives a full basis of R^6
+    if A.shape[1] < 6:
+        A = np.concatenate([A, np.zeros((len(A), 6 - A.shape[1], 6))], axis=1)
+    _, s, vt = np.linalg.svd(A)
+    rank = (s > rtol * np.maximum(s[:, :1], 1e-300)).sum(1)
+    k = 6 - rank
+    om = np.zeros((6, 6))
+    om[:3, 3:] = np.eye(3)
+    om[3:, :3] = np.eye(3)
+    dims = np.full(len(A), -1, dtype=np.int64)
+    for kk in np.unique(k):
+        sel = np.flatnonzero(k == kk)
+        if kk == 0:
+            continue
+        N = vt[sel, 6 - kk :, :]  # (n, kk, 6) null space basis rows
+        Q = N @ om @ np.transpose(N, (0, 2, 1))
+        ev = np.linalg.eigvalsh(Q)
+        zero = np.abs(ev) <= 1e-9
+        allzero = zero.all(1)
+        indef = (ev.max(1) > 1e-9) & (ev.min(1) < -1e-9)
+        semidef_sing = zero.any(1)
+        d = np.where(allzero, kk - 1, np.where(indef | semidef_sing, kk - 2, -1))
+        if kk == 1:
+            d = np.where(allzero, 0, -1)
+        dims[sel] = d
+    return dims.reshape(shp)

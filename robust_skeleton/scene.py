@@ -1,0 +1,270 @@
+"""Scene: validated polygons in Blender's layout, with cached derived data (edges, frames, triangles)."""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+
+from . import _util as U
+
+
+class Scene:
+    """Polygons in Blender's mesh layout: vertices (n,3), face offsets (f+1,), corner vertices (c,).
+
+    Face ``i`` is ``corner_verts[face_offsets[i]:face_offsets[i+1]]``. Faces may be concave
+    n-gons; vertices may be shared or not (polygon soups). Coordinates are kept as float64.
+    """
+
+    def __init__(self, vertices, face_offsets, corner_verts):
+        V = np.asarray(vertices)
+        if V.ndim != 2 or V.shape[1] != 3:
+            raise ValueError(f"vertices must have shape (n, 3), got {V.shape}")
+        if not np.issubdtype(V.dtype, np.number):
+            raise ValueError("vertices must be numeric")
+        V = V.astype(np.float64)
+        bad = ~np.isfinite(V).all(axis=1)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"vertex {i} has a NaN or infinite coordinate: {V[i].tolist()}")
+        off = np.asarray(face_offsets)
+        cv = np.asarray(corner_verts)
+        if off.ndim != 1 or cv.ndim != 1:
+            raise ValueError("face_offsets and corner_verts must be 1-D integer arrays")
+        if off.size < 2 or cv.size == 0:
+            raise ValueError("the scene is empty: it has no faces")
+        if not (np.issubdtype(off.dtype, np.integer) and np.issubdtype(cv.dtype, np.integer)):
+            raise ValueError("face_offsets and corner_verts must be integer arrays")
+        off = off.astype(np.int64)
+        cv = cv.astype(np.int64)
+        if off[0] != 0 or off[-1] != cv.size:
+            raise ValueError(
+                f"face_offsets must start at 0 and end at len(corner_verts)={cv.size}, "
+                f"got {int(off[0])} .. {int(off[-1])}"
+            )
+        sizes = np.diff(off)
+        if (sizes < 3).any():
+            i = int(np.flatnonzero(sizes < 3)[0])
+            raise ValueError(f"face {i} has {int(sizes[i])} corners; a face needs at least 3")
+        oob = (cv < 0) | (cv >= len(V))
+        if oob.any():
+            c = int(np.flatnonzero(oob)[0])
+            f = int(np.searchsorted(off, c, side="right") - 1)
+            raise ValueError(
+                f"face {f}, corner {c}: vertex index {int(cv[c])} is out of range (0..{len(V) - 1})"
+            )
+        self.vertices = V
+        self.face_offsets = off
+        self.corner_verts = cv
+
+    @classmethod
+    def from_polygons(cls, vertices, polygons) -> Scene:
+        """Build a scene from a vertex array and a list of vertex-index lists."""
+        polys = [list(p) for p in polygons]
+        if not polys:
+            raise ValueError("the scene is empty: it has no faces")
+        sizes = np.array([len(p) for p in polys], dtype=np.int64)
+        off = np.zeros(len(polys) + 1, dtype=np.int64)
+        np.cumsum(sizes, out=off[1:])
+        cv = np.fromiter((i for p in polys for i in p), dtype=np.int64, count=int(off[-1]))
+        return cls(vertices, off, cv)
+
+    # ----------------------------------------------------------------- basic sizes
+    @property
+    def n_faces(self) -> int:
+        return len(self.face_offsets) - 1
+
+    @cached_property
+    def face_sizes(self) -> np.ndarray:
+        return np.diff(self.face_offsets)
+
+    @cached_property
+    def corner_face(self) -> np.ndarray:
+        """Face index of every corner."""
+        return np.repeat(np.arange(self.n_faces), self.face_sizes)
+
+    @cached_property
+    def corner_next(self) -> np.ndarray:
+        """Index of the next corner around the same face."""
+        c = np.arange(len(self.corner_verts)) + 1
+        last = self.face_offsets[1:] - 1
+        c[last] = self.face_offsets[:-1]
+        return c
+
+    @cached_property
+    def corner_prev(self) -> np.ndarray:
+        p = np.empty_like(self.corner_next)
+        p[self.corner_next] = np.arange(len(p))
+        return p
+
+    @cached_property
+    def bbox(self) -> np.ndarray:
+        used = self.vertices[np.unique(self.corner_verts)]
+        return np.stack([used.min(0), used.max(0)])
+
+    @cached_property
+    def diagonal(self) -> float:
+        d = float(np.linalg.norm(self.bbox[1] - self.bbox[0]))
+        return d if d > 0 else 1.0
+
+    @cached_property
+    def center(self) -> np.ndarray:
+        return self.bbox.mean(0)
+
+    # ----------------------------------------------------------------- faces
+    @cached_property
+    def face_normals_raw(self) -> np.ndarray:
+        """Newell normals (length = 2 x area for planar faces)."""
+        V = self.vertices - self.center
+        a = V[self.corner_verts]
+        b = V[self.corner_verts[self.corner_next]]
+        cr = np.cross(a, b)
+        return np.add.reduceat(cr, self.face_offsets[:-1], axis=0)
+
+    @cached_property
+    def face_area(self) -> np.ndarray:
+        return 0.5 * np.linalg.norm(self.face_normals_raw, axis=1)
+
+    @cached_property
+    def face_normals(self) -> np.ndarray:
+        return U.normalize(self.face_normals_raw)
+
+    @cached_property
+    def face_centroid(self) -> np.ndarray:
+        s = np.add.reduceat(self.vertices[self.corner_verts], self.face_offsets[:-1], axis=0)
+        return s / self.face_sizes[:, None]
+
+    @cached_property
+    def face_frame(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Origin (first corner) and two orthonormal in-plane axes per face."""
+        n = self.face_normals
+        ax, ay = U.orthonormal_axes(n)
+        o = self.vertices[self.corner_verts[self.face_offsets[:-1]]]
+        return o, ax, ay
+
+    @cached_property
+    def face_diameter(self) -> np.ndarray:
+        P = self.vertices[self.corner_verts]
+        lo = np.minimum.reduceat(P, self.face_offsets[:-1], axis=0)
+        hi = np.maximum.reduceat(P, self.face_offsets[:-1], axis=0)
+        return np.linalg.norm(hi - lo, axis=1)
+
+    def corner_2d(self) -> np.ndarray:
+        """2-D coordinates of every corner in its face's frame."""
+        return self._corner_2d
+
+    @cached_property
+    def _corner_2d(self) -> np.ndarray:
+        o, ax, ay = self.face_frame
+        f = self.corner_face
+        d = self.vertices[self.corner_verts] - o[f]
+        return np.stack([U.rowdot(d, ax[f]), U.rowdot(d, ay[f])], axis=1)
+
+    # ----------------------------------------------------------------- welding and edges
+    @cached_property
+    def weld(self) -> np.ndarray:
+        """Welded vertex id per vertex: exact duplicates and points in the same fine cell merge."""
+        g = self.diagonal * 1e-9
+        q = np.round((self.vertices - self.bbox[0]) / g).astype(np.int64)
+        _, inv = np.unique(q, axis=0, return_inverse=True)
+        return inv.ravel()
+
+    @cached_property
+    def edges(self) -> np.ndarray:
+        """Unique undirected edges (e,2) by original vertex ids, sorted pair (min, max)."""
+        return self._edge_data[0]
+
+    @cached_property
+    def corner_edge(self) -> np.ndarray:
+        """Edge id of the boundary edge from each corner to the next corner."""
+        return self._edge_data[1]
+
+    @cached_property
+    def _edge_data(self):
+        a = self.corner_verts
+        b = self.corner_verts[self.corner_next]
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        key = lo * (len(self.vertices) + 1) + hi
+        uk, inv = np.unique(key, return_inverse=True)
+        E = np.stack([uk // (len(self.vertices) + 1), uk % (len(self.vertices) + 1)], axis=1)
+        return E, inv.ravel()
+
+    @cached_property
+    def corner_edge_forward(self) -> np.ndarray:
+        """True where the corner's edge runs from edges[:,0] to edges[:,1]."""
+        return self.corner_verts == self.edges[self.corner_edge, 0]
+
+    @cached_property
+    def welded_edge(self) -> np.ndarray:
+        """Welded edge id per edge (-1 for edges that collapse when welded)."""
+        w = self.weld
+        a, b = w[self.edges[:, 0]], w[self.edges[:, 1]]
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        key = lo * (int(w.max()) + 2) + hi
+        _, inv = np.unique(key, return_inverse=True)
+        inv = inv.ravel()
+        inv[lo == hi] = -1
+        return inv
+
+    @cached_property
+    def degenerate_face(self) -> np.ndarray:
+        """Faces with (almost) no area: they receive no boundaries and block nothing."""
+        return self.face_area <= (self.diagonal * 1e-12) ** 2 + 1e-300
+
+    # ----------------------------------------------------------------- triangles
+    @cached_property
+    def face_convex(self) -> np.ndarray:
+        P = self.corner_2d()
+        nx = self.corner_next
+        pv = self.corner_prev
+        e1 = P - P[pv]
+        e2 = P[nx] - P
+        cr = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+        scale = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+        concave = cr < -1e-12 * scale
+        bad = np.zeros(self.n_faces, dtype=bool)
+        np.logical_or.at(bad, self.corner_face, concave)
+        return ~bad
+
+    @cached_property
+    def triangles(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(t,3) corner indices, source face per triangle, (t,3) flags: triangle edge is a face edge."""
+        k = self.face_sizes
+        conv = self.face_convex | (k == 3)
+        # fans for convex faces
+        fc = np.flatnonzero(conv)
+        nt = k[fc] - 2
+        tf = np.repeat(fc, nt)
+        j = np.arange(nt.sum()) - np.repeat(np.cumsum(nt) - nt, nt) + 1
+        base = self.face_offsets[tf]
+        tris = np.stack([base, base + j, base + j + 1], axis=1)
+        kk = k[tf]
+        real = np.stack([j == 1, np.ones_like(j, dtype=bool), j + 1 == kk - 1], axis=1)
+        out_t, out_f, out_r = [tris], [tf], [real]
+        # concave n-gons: ear clipping via manifold3d (rare)
+        cc = np.flatnonzero(~conv)
+        if cc.size:
+            import manifold3d
+
+            P = self.corner_2d()
+            for f in cc:
+                s, e = self.face_offsets[f], self.face_offsets[f + 1]
+                poly = P[s:e]
+                area2 = np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1])
+                flip = area2 < 0
+                pp = poly[::-1] if flip else poly
+                t = np.asarray(manifold3d.triangulate([pp]), dtype=np.int64)
+                if flip:
+                    t = (e - s - 1) - t
+                    t = t[:, ::-1]
+                n = e - s
+                d = (np.roll(t, -1, axis=1) - t) % n
+                out_r.append((d == 1) | (d == n - 1))
+                out_t.append(t + s)
+                out_f.append(np.full(len(t), f))
+        return np.concatenate(out_t), np.concatenate(out_f), np.concatenate(out_r)
+
+    @cached_property
+    def tri_vertices(self) -> np.ndarray:
+        """(t,3,3) float64 corner positions of each triangle."""
+        return self.vertices[self.corner_verts[self.triangles[0]]]

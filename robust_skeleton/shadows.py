@@ -1,0 +1,580 @@
+"""compute_shadows: skeleton -> boundary segments -> split faces -> lit / shadowed pieces."""
+
+from __future__ import annotations
+
+import time
+import tracemalloc
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _util as U
+from . import predicates as PR
+from .arrangement import Arrangement, Cycles, Graph, Vertices, pt_xy_of
+from .intersections import compute_ielements
+from .lights import PointLight, Sun
+from .raycast import Tracer
+from .scene import Scene
+from .skeleton import Skeleton, build_skeleton
+
+DEFAULT_EPS_RELATIVE = 1e-5
+
+
+@dataclass
+class CornerWeights:
+    """For output corner i: source corners ``corners[offsets[i]:offsets[i+1]]`` (indices into the
+    input's corner arrays) with ``weights`` summing to 1. Interpolate any per-corner attribute
+    with :meth:`interpolate`; per-vertex attributes via ``values[corner_verts]`` first."""
+
+    offsets: np.ndarray
+    corners: np.ndarray
+    weights: np.ndarray
+
+    def interpolate(self, values: np.ndarray) -> np.ndarray:
+        """Per-output-corner values from per-input-corner values (n_corners_in, ...)."""
+        v = np.asarray(values, dtype=np.float64)
+        w = self.weights.reshape((-1,) + (1,) * (v.ndim - 1))
+        return np.add.reduceat(v[self.corners] * w, self.offsets[:-1], axis=0)
+
+
+@dataclass
+class ShadowResult:
+    """Split polygons (Blender layout) with per-face lit / facing flags; see README."""
+
+    vertices: np.ndarray
+    face_offsets: np.ndarray
+    corner_verts: np.ndarray
+    lit: np.ndarray
+    facing: np.ndarray
+    source_face: np.ndarray
+    corner_weights: CornerWeights
+    boundary_edges: np.ndarray
+    skeleton: Skeleton
+    stats: dict = field(default_factory=dict)
+    eps: float = 0.0
+
+    @property
+    def n_faces(self) -> int:
+        return len(self.face_offsets) - 1
+
+    def face_areas(self) -> np.ndarray:
+        """Area of every output face (Newell)."""
+        V = self.vertices
+        cv = self.corner_verts
+        nxt = np.arange(len(cv)) + 1
+        nxt[self.face_offsets[1:] - 1] = self.face_offsets[:-1]
+        c = V.mean(0)
+        cr = np.cross(V[cv] - c, V[cv[nxt]] - c)
+        return 0.5 * np.linalg.norm(np.add.reduceat(cr, self.face_offsets[:-1], axis=0), axis=1)
+
+
+class _Timer:
+    def __init__(self):
+        self.t = {}
+
+    @contextmanager
+    def __call__(self, name):
+        t0 = time.perf_counter()
+        yield
+        self.t[name] = self.t.get(name, 0.0) + time.perf_counter() - t0
+
+
+def default_eps(scene: Scene) -> float:
+    """The default eps: 1e-5 times the diagonal of the scene's bounding box."""
+    return DEFAULT_EPS_RELATIVE * scene.diagonal
+
+
+def compute_shadows(scene: Scene, light: Sun | PointLight, eps: float | None = None) -> ShadowResult:
+    """Exact cast shadows of a sun or point lamp on every face of the scene (see README)."""
+    if not isinstance(scene, Scene):
+        raise ValueError("scene must be a robust_skeleton.Scene")
+    if not isinstance(light, (Sun, PointLight)):
+        raise ValueError("light must be a Sun or a PointLight")
+    if eps is None:
+        eps = default_eps(scene)
+    eps = float(eps)
+    if not np.isfinite(eps) or eps <= 0:
+        raise ValueError(f"eps must be a positive length, got {eps}")
+    timer = _Timer()
+    tracemalloc_was = tracemalloc.is_tracing()
+    t_all = time.perf_counter()
+    with timer("setup"):
+        tracer = Tracer(scene, eps)
+    with timer("intersections"):
+        iel = compute_ielements(scene, eps, tracer.tri_ids)
+    sk, segs = build_skeleton(scene, light, eps, tracer, iel, timer)
+    with timer("split"):
+        arr = Arrangement(scene, eps)
+        o, ax, ay = scene.face_frame
+        keep = ~scene.degenerate_face[segs.face]
+        sf, p0, p1 = segs.face[keep], segs.p0[keep], segs.p1[keep]
+
+        def to2d(P, f):
+            d = P - o[f]
+            return np.stack([U.rowdot(d, ax[f]), U.rowdot(d, ay[f])], axis=1)
+
+        q0, q1 = to2d(p0, sf), to2d(p1, sf)
+        ok = np.linalg.norm(q1 - q0, axis=1) > 0.5 * eps
+        sf, q0, q1 = sf[ok], q0[ok], q1[ok]
+        graph, verts, cyc = _split(arr, sf, q0, q1)
+    with timer("classify"):
+        regions = _regions(scene, cyc, verts, arr)
+        lit_r = _classify(scene, light, eps, tracer, regions, verts, arr)
+    with timer("merge"):
+        regions, lit_r = _merge(arr, graph, verts, cyc, regions, lit_r)
+    with timer("output"):
+        res = _assemble(scene, light, regions, lit_r, verts, sk)
+    res.eps = eps
+    st = res.stats
+    st.update(
+        faces_in=scene.n_faces,
+        faces_out=res.n_faces,
+        silhouette_edges=len(sk.silhouette_edges),
+        candidate_nodes=sk.n_candidate_nodes,
+        nodes=sk.n_nodes,
+        valid_nodes=int(sk.node_valid.sum()),
+        arcs=sk.n_arcs,
+        crossing_pairs=int(getattr(sk, "n_crossing_pairs", 0)),
+        boundary_segments=int(len(sf)),
+        i_edges=int(len(iel.edge_p0)),
+        i_vertices=int(len(iel.vert_t)),
+        split_faces=int(len(np.unique(sf))),
+        rays=int(tracer.n_rays),
+        ray_batches=int(tracer.n_queries),
+        seconds={k: round(v, 4) for k, v in timer.t.items()},
+        total_seconds=round(time.perf_counter() - t_all, 4),
+    )
+    del tracemalloc_was
+    return res
+
+
+# ----------------------------------------------------------------- splitting
+def _split(arr: Arrangement, sf, q0, q1):
+    """Arrangement of all faces with segments; islands get two bridges to the face boundary."""
+    sc = arr.scene
+    if len(sf) == 0:
+        z = np.zeros(0, dtype=np.int64)
+        graph = Graph(z, z, z, np.zeros(0, bool))
+        verts = Vertices(len(sc.vertices), z, np.zeros(0), z, np.zeros((0, 2)))
+        cyc = Cycles(z, z, z, z, z, z, np.zeros(0), z)
+        return graph, verts, cyc
+    for _ in range(3):
+        graph, verts = arr.build_graph(sf, q0, q1)
+        cyc = arr.cycles(graph, verts)
+        # per face: the outer cycle is the most negative; others with negative area are islands
+        neg = cyc.cyc_area < 0
+        nneg = np.bincount(cyc.cyc_face[neg], minlength=sc.n_faces)
+        bad = np.flatnonzero(nneg > 1)
+        if bad.size == 0:
+            break
+        outer = np.full(sc.n_faces, -1)
+        ordr = np.argsort(cyc.cyc_area)[::-1]
+        outer[cyc.cyc_face[ordr]] = ordr  # last write = most negative
+        isl = np.flatnonzero(neg & (outer[cyc.cyc_face] != np.arange(len(cyc.cyc_area))))
+        # island vertices in 2-D
+        hc = cyc.he_cycle
+        sel = np.isin(hc, isl)
+        hf, hu, hcs = cyc.he_face[sel], cyc.he_u[sel], hc[sel]
+        xy = pt_xy_of(verts, sc, hf, hu, arr.c2d)
+        o = np.lexsort((xy[:, 0], hcs))
+        first = o[np.r_[True, hcs[o][1:] != hcs[o][:-1]]]
+        last = o[np.r_[hcs[o][1:] != hcs[o][:-1], True]]
+        fI = hf[first]
+        # corners of min and max x of each island's face
+        c2 = arr.c2d
+        k = sc.face_sizes[fI]
+        rep = np.repeat(np.arange(len(fI)), k)
+        cc = sc.face_offsets[fI][rep] + U.ragged_arange(k)
+        cx = c2[cc, 0]
+        om = np.lexsort((cx, rep))
+        cmin = cc[om[np.r_[True, rep[om][1:] != rep[om][:-1]]]]
+        cmax = cc[om[np.r_[rep[om][1:] != rep[om][:-1], True]]]
+        bf = np.concatenate([fI, fI])
+        b0 = np.concatenate([xy[first], xy[last]])
+        b1 = np.concatenate([c2[cmin], c2[cmax]])
+        sf = np.concatenate([sf, bf])
+        q0 = np.concatenate([q0, b0])
+        q1 = np.concatenate([q1, b1])
+    return graph, verts, cyc
+
+
+@dataclass
+class Regions:
+    """Simple polygons, each inside one source face: vertex ids in CCW order (CSR)."""
+
+    face: np.ndarray
+    offsets: np.ndarray
+    vids: np.ndarray
+    cycle: np.ndarray  # cycle id in the arrangement (-1 for unsplit faces)
+
+
+def _regions(scene: Scene, cyc: Cycles, verts: Vertices, arr) -> Regions:
+    """Unsplit faces as they are, plus the positive cycles of split faces."""
+    split = np.zeros(scene.n_faces, bool)
+    split[cyc.cyc_face] = True
+    uf = np.flatnonzero(~split)
+    k = scene.face_sizes[uf]
+    cc = scene.face_offsets[uf].repeat(k) + U.ragged_arange(k)
+    pos = np.flatnonzero(cyc.cyc_area > 0)
+    lens = np.diff(np.r_[cyc.cyc_start, len(cyc.he_u)])
+    L = lens[pos]
+    hi = cyc.cyc_start[pos].repeat(L) + U.ragged_arange(L)
+    face = np.concatenate([uf, cyc.cyc_face[pos]])
+    sizes = np.concatenate([k, L])
+    offs = np.zeros(len(face) + 1, dtype=np.int64)
+    np.cumsum(sizes, out=offs[1:])
+    vids = np.concatenate([scene.corner_verts[cc], cyc.he_u[hi]])
+    cycle = np.concatenate([np.full(len(uf), -1), pos])
+    return Regions(face, offs, vids, cycle)
+
+
+def _region_xy(scene, regions: Regions, verts, arr):
+    rf = np.repeat(regions.face, np.diff(regions.offsets))
+    return rf, pt_xy_of(verts, scene, rf, regions.vids, arr.c2d)
+
+
+def _sample_points(scene, regions: Regions, verts, arr, K: int = 3):
+    """K points strictly inside each region: from the midpoints of its longest edges, half-way
+    to the nearest boundary crossing along the inward normal."""
+    rf, xy = _region_xy(scene, regions, verts, arr)
+    n = np.diff(regions.offsets)
+    ridx = np.repeat(np.arange(len(n)), n)
+    nxt = np.arange(len(xy)) + 1
+    nxt[regions.offsets[1:] - 1] = regions.offsets[:-1]
+    e = xy[nxt] - xy
+    L = np.linalg.norm(e, axis=1)
+    # region orientation (positive = CCW); unsplit faces are CCW in their frame by construction
+    area = np.bincount(ridx, weights=U.cross2(xy, xy[nxt]), minlength=len(n))
+    sgn = np.where(area >= 0, 1.0, -1.0)
+    o = np.lexsort((-L, ridx))
+    pos = np.arange(len(o)) - np.repeat(regions.offsets[:-1], n)
+    rank = np.empty(len(o), dtype=np.int64)
+    rank[o] = pos
+    pick = np.flatnonzero(rank < K)
+    sr = ridx[pick]
+    m = xy[pick] + 0.5 * e[pick]
+    nin = np.stack([-e[pick, 1], e[pick, 0]], axis=1) / np.maximum(L[pick], 1e-300)[:, None]
+    nin *= sgn[sr, None]
+    # nearest crossing of the inward ray with the region's other edges
+    cnt = n[sr]
+    s_rep = np.repeat(np.arange(len(pick)), cnt)
+    ed = regions.offsets[sr].repeat(cnt) + U.ragged_arange(cnt)
+    a = xy[ed]
+    b = xy[nxt[ed]]
+    mm = m[s_rep]
+    dd = nin[s_rep]
+    ab = b - a
+    den = U.cross2(dd, ab)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = U.cross2(a - mm, ab) / den
+        u = U.cross2(a - mm, dd) / den
+    hit = (ed != pick[s_rep]) & (np.abs(den) > 1e-300) & (t > 0) & (u >= 0) & (u <= 1)
+    tmin = np.full(len(pick), np.inf)
+    np.minimum.at(tmin, s_rep[hit], t[hit])
+    tmin = np.where(np.isfinite(tmin), tmin, L[pick])
+    pts = m + nin * (0.5 * tmin)[:, None]
+    f = regions.face[sr]
+    o3, ax, ay = scene.face_frame
+    P3 = o3[f] + ax[f] * pts[:, :1] + ay[f] * pts[:, 1:]
+    return sr, P3
+
+
+def _classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr) -> np.ndarray:
+    """Lit flag per region: shadow rays from sample points; grazing contacts are decided by the
+    seed's rules (an edge blocks when its faces lie on both sides, a vertex when its slices cover
+    the full circle, a face seen edge-on never blocks)."""
+    sr, P = _sample_points(scene, regions, verts, arr)
+    D = -light.travel(P)
+    tmax = light.distance(P)
+    tr = tracer.trace(P, D, eps, tmax)
+    blocked = tr.solid_face >= 0
+    certain = ~tr.unresolved
+    if tr.graze_ray.size:
+        gb = _graze_blocks(scene, light, eps, tracer, tr, P)
+        blocked_g = np.zeros(len(P), bool)
+        np.logical_or.at(blocked_g, tr.graze_ray, gb)
+        grazed = np.zeros(len(P), bool)
+        grazed[tr.graze_ray] = True
+        blocked = blocked | blocked_g
+        certain &= ~grazed
+    w = np.where(certain, 1.0, 1e-3)
+    vote = np.bincount(sr, weights=np.where(blocked, w, -w), minlength=len(regions.face))
+    return vote <= 0
+
+
+def _graze_blocks(scene, light, eps, tracer, tr, P):
+    """Does each grazing contact block its ray?"""
+    tris = scene.triangles[0]
+    out = np.zeros(len(tr.graze_ray), bool)
+    # edges: blocked when covered on both sides (not a silhouette) as seen from the light
+    iedge = tr.graze_class == PR.EDGE
+    if iedge.any():
+        t = tr.graze_tri[iedge]
+        k = tr.graze_elem[iedge].astype(np.int64)
+        c0 = tris[t, k]
+        c1 = tris[t, (k + 1) % 3]
+        fwd = scene.corner_next[c0] == c1
+        corner = np.where(fwd, c0, c1)
+        we = scene.welded_edge[scene.corner_edge[corner]]
+        both = _both_sides(scene, light, eps)
+        out[iedge] = np.where(we >= 0, both[np.maximum(we, 0)], False)
+    ivert = tr.graze_class == PR.VERTEX
+    if ivert.any():
+        t = tr.graze_tri[ivert]
+        k = tr.graze_elem[ivert].astype(np.int64)
+        c = tris[t, k]
+        wv = scene.weld[scene.corner_verts[c]]
+        out[ivert] = _vertex_blocks(scene, wv, -light.travel(P[tr.graze_ray[ivert]]))
+    return out
+
+
+def _both_sides(scene, light, eps):
+    key = ("_both_sides", light.key(), eps)
+    cache = scene.__dict__.setdefault("_cache", {})
+    if key not in cache:
+        we = scene.welded_edge
+        n_we = int(we.max()) + 1
+        ce = we[scene.corner_edge]
+        f = scene.corner_face
+        ok = (ce >= 0) & ~scene.degenerate_face[f]
+        E = scene.edges
+        rep = np.full(n_we, -1)
+        ids = np.flatnonzero(we >= 0)
+        rep[we[ids]] = ids
+        r = rep[ce[ok]]
+        same = scene.weld[scene.corner_verts[ok]] == scene.weld[E[r, 0]]
+        n = scene.face_normals[f[ok]]
+        q = scene.face_centroid[f[ok]]
+        ps = np.sign(light.plane_side(n, q))
+        on = light.edge_on(n, q, scene.face_diameter[f[ok]], eps)
+        side = np.where(on, 0, np.where(same, 1, -1) * ps)
+        pos = np.bincount(ce[ok], weights=side > 0, minlength=n_we)
+        neg = np.bincount(ce[ok], weights=side < 0, minlength=n_we)
+        cache[key] = (pos > 0) & (neg > 0)
+    return cache[key]
+
+
+def _vertex_blocks(scene, wv, dirs):
+    """Slices of all faces around each welded vertex, seen along dirs, cover the full circle?"""
+    cw = scene.weld[scene.corner_verts]
+    o = np.argsort(cw, kind="stable")
+    scw = cw[o]
+    lo = np.searchsorted(scw, wv, side="left")
+    hi = np.searchsorted(scw, wv, side="right")
+    cnt = hi - lo
+    q = np.repeat(np.arange(len(wv)), cnt)
+    c = o[np.repeat(lo, cnt) + U.ragged_arange(cnt)]
+    V = scene.vertices
+    cv = scene.corner_verts
+    v = V[cv[c]]
+    pv = V[cv[scene.corner_prev[c]]]
+    nx = V[cv[scene.corner_next[c]]]
+    n = scene.face_normals[scene.corner_face[c]]
+    convex = U.rowdot(np.cross(nx - v, pv - v), n) >= 0
+    start, width = PR.vertex_slices(dirs[q], v, pv, nx, convex)
+    return PR.slices_cover(q, start, width, len(wv), tol=1e-7)
+
+
+# ----------------------------------------------------------------- merging
+def _merge(arr: Arrangement, graph: Graph, verts, cyc: Cycles, regions: Regions, lit_r):
+    """Drop constraint edges between pieces of equal state, re-trace, keep faces that stay simple."""
+    sc = arr.scene
+    split_reg = regions.cycle >= 0
+    if not split_reg.any():
+        return regions, lit_r
+    state = np.full(len(cyc.cyc_area), -1)
+    state[regions.cycle[split_reg]] = lit_r[split_reg].astype(int)
+    he_state = state[cyc.he_cycle]
+    ne = len(graph.face)
+    s_a = np.full(ne, -2)
+    s_b = np.full(ne, -2)
+    # the two half-edges of each edge: assign first and second sides
+    o = np.argsort(cyc.he_edge, kind="stable")
+    he_e = cyc.he_edge[o]
+    first = np.r_[True, he_e[1:] != he_e[:-1]]
+    s_a[he_e[first]] = he_state[o][first]
+    s_b[he_e[~first]] = he_state[o][~first]
+    drop = graph.constraint & (s_a == s_b) & (s_a >= 0)
+    g2 = Graph(graph.face[~drop], graph.u[~drop], graph.v[~drop], graph.constraint[~drop])
+    cyc2 = arr.cycles(g2, verts)
+    # faces that stay simple: one outer cycle, no repeated vertex in a positive cycle
+    neg = cyc2.cyc_area < 0
+    nneg = np.bincount(cyc2.cyc_face[neg], minlength=sc.n_faces)
+    posc = cyc2.cyc_area > 0
+    he_pos = posc[cyc2.he_cycle]
+    key = np.stack([cyc2.he_cycle[he_pos], cyc2.he_u[he_pos]], axis=1)
+    dup = np.zeros(sc.n_faces, bool)
+    if len(key):
+        ks = key[np.lexsort((key[:, 1], key[:, 0]))]
+        d = np.all(ks[1:] == ks[:-1], axis=1)
+        dup[cyc2.cyc_face[ks[1:][d, 0]]] = True
+    ok_face = (nneg <= 1) & ~dup
+    # states of merged cycles: any of their half-edges' original left state
+    st2 = np.full(len(cyc2.cyc_area), -1)
+    # map new half-edges to old ones through (face, u, v) keys
+    NV = np.int64(verts.n + 1)
+    k_old = (cyc.he_face * NV + cyc.he_u) * NV + cyc.he_v
+    k_new = (cyc2.he_face * NV + cyc2.he_u) * NV + cyc2.he_v
+    so = np.argsort(k_old)
+    idx = so[np.clip(np.searchsorted(k_old[so], k_new), 0, len(so) - 1)]
+    st_he = np.where(k_old[idx] == k_new, he_state[idx], -1)
+    np.maximum.at(st2, cyc2.he_cycle, st_he)
+    good_cyc = posc & ok_face[cyc2.cyc_face] & (st2 >= 0)
+    # faces where every positive cycle got a state
+    badc = posc & (st2 < 0)
+    ok_face[cyc2.cyc_face[badc]] = False
+    good_cyc = posc & ok_face[cyc2.cyc_face]
+    keep_old = ~(split_reg & ok_face[regions.face])
+    # rebuild regions: old ones that stay, plus merged cycles of good faces
+    lens_old = np.diff(regions.offsets)
+    ko = np.flatnonzero(keep_old)
+    L1 = lens_old[ko]
+    vid1 = regions.vids[regions.offsets[ko].repeat(L1) + U.ragged_arange(L1)]
+    gc = np.flatnonzero(good_cyc)
+    lens2 = np.diff(np.r_[cyc2.cyc_start, len(cyc2.he_u)])
+    L2 = lens2[gc]
+    vid2 = cyc2.he_u[cyc2.cyc_start[gc].repeat(L2) + U.ragged_arange(L2)]
+    face = np.concatenate([regions.face[ko], cyc2.cyc_face[gc]])
+    sizes = np.concatenate([L1, L2])
+    offs = np.zeros(len(face) + 1, dtype=np.int64)
+    np.cumsum(sizes, out=offs[1:])
+    lit = np.concatenate([lit_r[ko], st2[gc] == 1])
+    return Regions(face, offs, np.concatenate([vid1, vid2]), np.full(len(face), -1)), lit
+
+
+# ----------------------------------------------------------------- output
+def _assemble(scene: Scene, light, regions: Regions, lit_r, verts: Vertices, sk) -> ShadowResult:
+    V = scene.vertices
+    E = scene.edges
+    n0 = verts.n_orig
+    ns = len(verts.split_t)
+    # sort output faces by source face for locality
+    order = np.argsort(regions.face, kind="stable")
+    sizes = np.diff(regions.offsets)[order]
+    offs = np.zeros(len(order) + 1, dtype=np.int64)
+    np.cumsum(sizes, out=offs[1:])
+    src = regions.offsets[order].repeat(sizes) + U.ragged_arange(sizes)
+    vids = regions.vids[src]
+    face = regions.face[order]
+    lit = lit_r[order].astype(bool)
+    cf = np.repeat(face, sizes)  # source face per output corner
+    # ---- corner weights
+    # original vertex: the source face's corner of that vertex
+    NVk = np.int64(len(V) + 1)
+    ckey = scene.corner_face * NVk + scene.corner_verts
+    so = np.argsort(ckey)
+    sk_sorted = ckey[so]
+
+    def corner_of(f, v):
+        k = f * NVk + v
+        i = np.clip(np.searchsorted(sk_sorted, k), 0, len(so) - 1)
+        return so[i]
+
+    is_o = vids < n0
+    is_s = (vids >= n0) & (vids < n0 + ns)
+    is_i = vids >= n0 + ns
+    nw = np.where(is_o, 1, np.where(is_s, 2, scene.face_sizes[cf]))
+    woff = np.zeros(len(vids) + 1, dtype=np.int64)
+    np.cumsum(nw, out=woff[1:])
+    wc = np.zeros(int(woff[-1]), dtype=np.int64)
+    ww = np.zeros(int(woff[-1]))
+    io = np.flatnonzero(is_o)
+    wc[woff[io]] = corner_of(cf[io], vids[io])
+    ww[woff[io]] = 1.0
+    isx = np.flatnonzero(is_s)
+    e = verts.split_edge[vids[isx] - n0]
+    t = verts.split_t[vids[isx] - n0]
+    wc[woff[isx]] = corner_of(cf[isx], E[e, 0])
+    ww[woff[isx]] = 1 - t
+    wc[woff[isx] + 1] = corner_of(cf[isx], E[e, 1])
+    ww[woff[isx] + 1] = t
+    ii = np.flatnonzero(is_i)
+    if ii.size:
+        fi = cf[ii]
+        xy = verts.inner_xy[vids[ii] - n0 - ns]
+        k = scene.face_sizes[fi]
+        rep = np.repeat(np.arange(len(ii)), k)
+        cc = scene.face_offsets[fi].repeat(k) + U.ragged_arange(k)
+        w = _mean_value_weights(scene, rep, cc, xy, len(ii))
+        dst = woff[ii].repeat(k) + U.ragged_arange(k)
+        wc[dst] = cc
+        ww[dst] = w
+    cw = CornerWeights(woff, wc, ww)
+    # ---- vertex positions: original, edge splits, interior points (by their weights)
+    used_inner = np.unique(vids[is_i]) if ii.size else np.zeros(0, dtype=np.int64)
+    out_V = np.empty((verts.n, 3))
+    out_V[:n0] = V
+    if ns:
+        out_V[n0 : n0 + ns] = (
+            V[E[verts.split_edge, 0]] * (1 - verts.split_t)[:, None]
+            + V[E[verts.split_edge, 1]] * verts.split_t[:, None]
+        )
+    if ii.size:
+        pos3 = np.add.reduceat(
+            V[scene.corner_verts[wc]] * ww[:, None], woff[:-1], axis=0
+        )[ii]
+        out_V[vids[ii]] = pos3
+    # ---- compact: drop unused split / interior vertices
+    keep = np.zeros(verts.n, bool)
+    keep[:n0] = True
+    keep[vids] = True
+    remap = np.cumsum(keep) - 1
+    out_V = out_V[keep]
+    cv = remap[vids]
+    del used_inner
+    # ---- facing
+    n = scene.face_normals[face]
+    q = scene.face_centroid[face]
+    facing = light.plane_side(n, q) < 0
+    # ---- boundary edges: output edges whose incident faces differ in lit state
+    nxt = np.arange(len(cv)) + 1
+    nxt[offs[1:] - 1] = offs[:-1]
+    a, b = cv, cv[nxt]
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    litc = np.repeat(lit, sizes)
+    key = lo.astype(np.int64) * (len(out_V) + 1) + hi
+    o2 = np.argsort(key, kind="stable")
+    ks = key[o2]
+    ls = litc[o2]
+    grp = np.r_[True, ks[1:] != ks[:-1]]
+    gid = np.cumsum(grp) - 1
+    ng = int(gid[-1]) + 1 if gid.size else 0
+    anyl = np.zeros(ng, bool)
+    anys = np.zeros(ng, bool)
+    np.logical_or.at(anyl, gid, ls)
+    np.logical_or.at(anys, gid, ~ls)
+    mixed = anyl & anys
+    ku = ks[grp][mixed]
+    bedges = np.stack([ku // (len(out_V) + 1), ku % (len(out_V) + 1)], axis=1)
+    return ShadowResult(out_V, offs, cv, lit, facing, face, cw, bedges, sk)
+
+
+def _mean_value_weights(scene, rep, cc, xy, m):
+    """Mean value coordinates of 2-D points inside their faces (exact for linear functions)."""
+    c2d = scene.corner_2d()
+    d = c2d[cc] - xy[rep]
+    r = np.linalg.norm(d, axis=1)
+    nx = scene.corner_next[cc]
+    dn = c2d[nx] - xy[rep]
+    rn = np.linalg.norm(dn, axis=1)
+    cr = U.cross2(d, dn)
+    dt = U.rowdot(d, dn)
+    # tan(alpha/2) = (r rn - d.dn) / cross
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tanh = np.where(np.abs(cr) > 1e-300, (r * rn - dt) / cr, 0.0)
+    # previous corner's tan within each group
+    k = np.bincount(rep, minlength=m)
+    start = np.repeat(np.cumsum(k) - k, k)
+    pos = np.arange(len(rep)) - start
+    prev = start + (pos - 1) % np.repeat(k, k)
+    w = (tanh[prev] + tanh) / np.maximum(r, 1e-300)
+    # a point on a corner takes that corner
+    near = r <= 1e-14 * (1 + np.abs(c2d[cc]).max(1))
+    s = np.bincount(rep, weights=w, minlength=m)
+    w = w / np.where(np.abs(s[rep]) > 0, s[rep], 1.0)
+    if near.any():
+        g = np.zeros(m, bool)
+        g[rep[near]] = True
+        w = np.where(g[rep], near.astype(float), w)
+    return w

@@ -1,0 +1,362 @@
+"""The part of the robust visibility skeleton attached to the light (seed 6.2, 6.3).
+
+Nodes are lines through the light and a vertex of a silhouette edge (light + V), through the
+apparent crossing of a silhouette edge with any edge or i-edge (light + E + E), or through an
+i-vertex on a silhouette edge (light + iV). Arcs are the one-parameter line families along a
+silhouette edge between consecutive nodes; each arc's blockers come from one ray in its middle.
+An arc whose start blocker lies before the edge casts nothing; otherwise it is cut by its end
+blocker (and by any face it grazes on the way), giving one shadow-boundary segment per face.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _util as U
+from . import predicates as PR
+from .intersections import IElements
+from .raycast import Tracer
+from .scene import Scene
+
+NODE_VERTEX, NODE_EE, NODE_IVERTEX = 0, 1, 2
+NODE_KIND_NAMES = {NODE_VERTEX: "light+V", NODE_EE: "light+E+E", NODE_IVERTEX: "light+iV"}
+
+
+@dataclass
+class Skeleton:
+    """Nodes and arcs of the light's skeleton (all arrays; see README "The skeleton").
+
+    Nodes: ``node_edge`` (silhouette edge, an index into ``silhouette_edges``), ``node_t`` (its
+    parameter along the edge), ``node_point`` (the point on the edge), ``node_kind`` (light+V,
+    light+E+E, light+iV), ``node_other`` (the vertex, the other edge or i-edge, or the pierced
+    face), ``node_n_generators`` (generators merged into the node within eps),
+    ``node_start_blocker`` / ``node_end_blocker`` (face blocking the line before / after the edge,
+    -1 for none) with their points, and ``node_valid`` (the light reaches the generators).
+    Arcs: ``arc_edge``, ``arc_nodes`` (pair of node ids), ``arc_start_blocker``,
+    ``arc_end_blocker`` (face ids or -1) and ``arc_end_points`` (the arc cut by its end blocker).
+    """
+
+    silhouette_edges: np.ndarray  # (s,2) vertex ids
+    silhouette_edge_ids: np.ndarray  # (s,) scene edge ids
+    node_edge: np.ndarray
+    node_t: np.ndarray
+    node_point: np.ndarray
+    node_kind: np.ndarray
+    node_other: np.ndarray
+    node_n_generators: np.ndarray
+    node_start_blocker: np.ndarray = field(default=None)
+    node_end_blocker: np.ndarray = field(default=None)
+    node_start_point: np.ndarray = field(default=None)
+    node_end_point: np.ndarray = field(default=None)
+    node_valid: np.ndarray = field(default=None)
+    arc_edge: np.ndarray = field(default=None)
+    arc_nodes: np.ndarray = field(default=None)
+    arc_start_blocker: np.ndarray = field(default=None)
+    arc_end_blocker: np.ndarray = field(default=None)
+    arc_end_points: np.ndarray = field(default=None)
+    n_candidate_nodes: int = 0
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.node_t)
+
+    @property
+    def n_arcs(self) -> int:
+        return 0 if self.arc_edge is None else len(self.arc_edge)
+
+
+@dataclass
+class Segments:
+    """Shadow-boundary constraint segments, each lying in one face."""
+
+    face: np.ndarray
+    p0: np.ndarray
+    p1: np.ndarray
+
+
+# ----------------------------------------------------------------- silhouettes
+def silhouette_edges(scene: Scene, light, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Representative scene edges that are silhouettes w.r.t. the light, and the side (+1/-1)
+    of the line space that their faces occupy (the other side is free). Uses welded topology;
+    face orientation plays no part (seed 6.2.1)."""
+    E = scene.edges
+    V = scene.vertices
+    we = scene.welded_edge
+    n_we = int(we.max()) + 1 if we.size else 0
+    valid = we >= 0
+    # representative original edge of each welded edge
+    rep = np.full(n_we, -1, dtype=np.int64)
+    ids = np.flatnonzero(valid)
+    rep[we[ids][::-1]] = ids[::-1]
+    c = np.arange(len(scene.corner_verts))
+    ce = scene.corner_edge[c]
+    cw = we[ce]
+    f = scene.corner_face
+    ok = (cw >= 0) & ~scene.degenerate_face[f]
+    c, ce, cw, f = c[ok], ce[ok], cw[ok], f[ok]
+    r = rep[cw]
+    same = scene.weld[scene.corner_verts[c]] == scene.weld[E[r, 0]]
+    s_dir = np.where(same, 1, -1)
+    n = scene.face_normals[f]
+    q = scene.face_centroid[f]
+    ps = light.plane_side(n, q)
+    edge_on = light.edge_on(n, q, scene.face_diameter[f], eps)
+    side = np.where(edge_on, 0, s_dir * np.sign(ps)).astype(np.int64)
+    pos = np.bincount(cw, weights=side > 0, minlength=n_we)
+    neg = np.bincount(cw, weights=side < 0, minlength=n_we)
+    sil = (pos > 0) ^ (neg > 0)
+    wsil = np.flatnonzero(sil & (rep >= 0))
+    reps = rep[wsil]
+    occ = np.where(pos[wsil] > 0, 1, -1)
+    # drop edges whose line set with the light is not one-dimensional (edges along light rays)
+    if reps.size:
+        Pn = (V - scene.center) / scene.diagonal
+        a, b = Pn[E[reps, 0]], Pn[E[reps, 1]]
+        lg = light.generator_equations_normalized(scene.center, scene.diagonal)
+        eqs = np.concatenate(
+            [np.broadcast_to(lg, (len(reps),) + lg.shape), PR.edge_equations(a, b)[:, None, :]],
+            axis=1,
+        )
+        dim = PR.variety_dimension(eqs)
+        keep = dim == 1
+        reps, occ = reps[keep], occ[keep]
+    return reps, occ
+
+
+# ----------------------------------------------------------------- apparent crossings
+def _crossing_candidates(
+    scene: Scene, light, sil: np.ndarray, gp0: np.ndarray, gp1: np.ndarray, eps: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (silhouette index, g index) whose projections (seen from the light) share a cell of a
+    2-D grid in direction space (seed 6.2.1: the plane orthogonal to the sun; for a lamp, the six
+    faces of a cube around it)."""
+    V = scene.vertices
+    E = scene.edges
+    sp0, sp1 = V[E[sil, 0]], V[E[sil, 1]]
+    cs, c0s, c1s, pads = light.chart_segments(sp0, sp1, eps)
+    cg, c0g, c1g, padg = light.chart_segments(gp0, gp1, eps)
+    if cs.size == 0 or cg.size == 0:
+        z = np.zeros(0, dtype=np.int64)
+        return z, z
+    lens = np.abs(c1g[1] - c0g[1]).max(1)
+    med = float(np.median(lens[lens > 0])) if (lens > 0).any() else 1.0
+    h = max(med, 1e-12)
+    span = np.concatenate([c0g[1], c1g[1], c0s[1], c1s[1]])
+    ext = float(np.max(span.max(0) - span.min(0)))
+    h = max(h, ext / 4096)
+    origin = span.min(0)
+    for _ in range(10):
+        hs = np.full(len(cs), h)
+        hg = np.full(len(cg), h)
+        org_s = np.broadcast_to(origin, (len(cs), 2))
+        org_g = np.broadcast_to(origin, (len(cg), 2))
+        es, ixs, iys = U.segment_cells_2d(c0s[1], c1s[1], org_s, hs, pads)
+        eg, ixg, iyg = U.segment_cells_2d(c0g[1], c1g[1], org_g, hg, padg)
+        if len(eg) + len(es) <= 40 * (len(cg) + len(cs)) + 10000:
+            break
+        h *= 2
+    M = np.int64(1 << 24)
+    ks = (c0s[0][es] * M + ixs) * M + iys
+    kg = (c0g[0][eg] * M + ixg) * M + iyg
+    a, b = U.cross_pairs_in_groups(ks, cs[es], kg, cg[eg])
+    return a, b
+
+
+def _crossings(scene, light, sil, occ, gp0, gp1, gid, eps):
+    """Parameters along silhouette edges where any edge or i-edge crosses them as seen from the
+    light (light + E + E nodes), including edges running along them within eps."""
+    V = scene.vertices
+    E = scene.edges
+    si, gi = _crossing_candidates(scene, light, sil, gp0, gp1, eps)
+    keep = gid[gi] != sil[si]
+    si, gi = si[keep], gi[keep]
+    A, B = V[E[sil[si], 0]], V[E[sil[si], 1]]
+    G0, G1 = gp0[gi], gp1[gi]
+    eAB = B - A
+    lenA = np.linalg.norm(eAB, axis=1)
+    ng = light.wedge_normals(G0, G1)
+    ne = light.wedge_normals(A, B)
+    den_s = U.rowdot(ng, eAB)
+    den_u = U.rowdot(ne, G1 - G0)
+    ng_n = np.linalg.norm(ng, axis=1)
+    ne_n = np.linalg.norm(ne, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = U.rowdot(ng, G0 - A) / den_s
+        u = U.rowdot(ne, A - G0) / den_u
+    lenG = np.linalg.norm(G1 - G0, axis=1)
+    tol_s = eps / np.maximum(lenA, 1e-300)
+    tol_u = eps / np.maximum(lenG, 1e-300)
+    # non-degenerate crossing: the edge is not (almost) inside the wedge of g
+    nondeg = (np.abs(den_s) > 1e-9 * ng_n * lenA) & (np.abs(den_u) > 1e-9 * ne_n * lenG)
+    okc = nondeg & (s >= -tol_s) & (s <= 1 + tol_s) & (u >= -tol_u) & (u <= 1 + tol_u)
+    s = np.where(np.isfinite(s), s, 0.0)
+    u = np.where(np.isfinite(u), u, 0.0)
+    P = A + eAB * s[:, None]
+    Q = G0 + (G1 - G0) * u[:, None]
+    okc &= light.same_ray(P, Q)
+    out_s = [np.clip(s[okc], 0, 1)]
+    out_e = [si[okc]]
+    out_o = [gi[okc]]
+    # g's end points that come within eps of the edge's line family (collinear overlaps, T's)
+    for Gk in (G0, G1):
+        t_, dist = light.project_to_edge(Gk, A, B)
+        okp = (dist <= eps) & (t_ >= -tol_s) & (t_ <= 1 + tol_s)
+        out_s.append(np.clip(t_[okp], 0, 1))
+        out_e.append(si[okp])
+        out_o.append(gi[okp])
+    return np.concatenate(out_e), np.concatenate(out_s), np.concatenate(out_o), len(si)
+
+
+def build_skeleton(
+    scene: Scene, light, eps: float, tracer: Tracer, iel: IElements, timer
+) -> tuple[Skeleton, Segments]:
+    """Silhouettes, nodes, arcs, blockers and the resulting boundary segments."""
+    V = scene.vertices
+    E = scene.edges
+    with timer("silhouettes"):
+        sil, occ = silhouette_edges(scene, light, eps)
+    ns = len(sil)
+    with timer("nodes"):
+        # every distinct geometric edge, plus the i-edges, may cross a silhouette edge
+        we = scene.welded_edge
+        first = np.unique(we[we >= 0], return_index=True)[1]
+        reps_all = np.flatnonzero(we >= 0)[first]
+        gp0 = np.concatenate([V[E[reps_all, 0]], iel.edge_p0])
+        gp1 = np.concatenate([V[E[reps_all, 1]], iel.edge_p1])
+        gid = np.concatenate([reps_all, -1 - np.arange(len(iel.edge_p0))])
+        ce, ct, co, n_pairs = _crossings(scene, light, sil, occ, gp0, gp1, gid, eps)
+        # i-vertices on silhouette edges
+        pos_of_edge = np.full(len(E), -1, dtype=np.int64)
+        pos_of_edge[sil] = np.arange(ns)
+        # an i-vertex on any copy of a welded edge counts for its representative
+        rep_of = np.full(int(we.max()) + 2 if we.size else 1, -1, dtype=np.int64)
+        rep_of[we[sil]] = sil
+        iv_rep = np.where(we[iel.vert_edge] >= 0, rep_of[we[iel.vert_edge]], -1)
+        iv_pos = np.where(iv_rep >= 0, pos_of_edge[np.maximum(iv_rep, 0)], -1)
+        okv = iv_pos >= 0
+        # parameters are along the original edge; flip when its copy runs the other way
+        same = scene.weld[E[iel.vert_edge, 0]] == scene.weld[E[np.maximum(iv_rep, 0), 0]]
+        iv_t = np.where(same, iel.vert_t, 1 - iel.vert_t)
+        kinds = np.concatenate(
+            [
+                np.full(ns, NODE_VERTEX),
+                np.full(ns, NODE_VERTEX),
+                np.full(len(ce), NODE_EE),
+                np.full(int(okv.sum()), NODE_IVERTEX),
+            ]
+        )
+        n_edge = np.concatenate([np.arange(ns), np.arange(ns), ce, iv_pos[okv]])
+        n_t = np.concatenate([np.zeros(ns), np.ones(ns), ct, np.clip(iv_t[okv], 0, 1)])
+        n_other = np.concatenate(
+            [E[sil, 0], E[sil, 1], gid[co], iel.vert_face[okv]]
+        )
+        n_cand = len(n_t)
+        # merge nodes closer than eps along their edge (seed 5.3.4)
+        lens = np.linalg.norm(V[E[sil, 1]] - V[E[sil, 0]], axis=1)
+        o = np.lexsort((kinds, n_t, n_edge))
+        n_edge, n_t, kinds, n_other = n_edge[o], n_t[o], kinds[o], n_other[o]
+        brk = np.r_[True, (n_edge[1:] != n_edge[:-1]) | ((n_t[1:] - n_t[:-1]) * lens[n_edge[1:]] > eps)]
+        cl = np.cumsum(brk) - 1
+        ncl = int(cl[-1]) + 1 if cl.size else 0
+        # representative: highest-priority kind (vertex first), its parameter
+        pri = np.lexsort((kinds, cl))
+        firsts = pri[np.r_[True, cl[pri][1:] != cl[pri][:-1]]]
+        node_edge = n_edge[firsts]
+        node_t = n_t[firsts]
+        node_kind = kinds[firsts]
+        node_other = n_other[firsts]
+        node_ngen = np.bincount(cl, minlength=ncl) + 2
+        node_point = V[E[sil[node_edge], 0]] + (V[E[sil[node_edge], 1]] - V[E[sil[node_edge], 0]]) * node_t[:, None]
+    sk = Skeleton(
+        E[sil], sil, node_edge, node_t, node_point, node_kind, node_other, node_ngen,
+        n_candidate_nodes=int(n_cand),
+    )
+    with timer("arcs"):
+        # arcs: consecutive nodes along each silhouette edge
+        same_e = node_edge[1:] == node_edge[:-1]
+        a0 = np.flatnonzero(same_e)
+        arc_nodes = np.stack([a0, a0 + 1], axis=1)
+        arc_edge = node_edge[a0]
+        t0, t1 = node_t[a0], node_t[a0 + 1]
+        A = V[E[sil[arc_edge], 0]]
+        B = V[E[sil[arc_edge], 1]]
+        M = A + (B - A) * (0.5 * (t0 + t1))[:, None]
+        # the arc's middle line, moved eps/2 to the free side of the silhouette edge
+        O = _free_offset(light, M, B - A, occ[arc_edge], 0.5 * eps)
+        back = tracer.trace(O, -light.travel(O), 0.0, light.distance(O))
+        lit = back.solid_face < 0
+        fwd_idx = np.flatnonzero(lit)
+        Of = O[fwd_idx]
+        fw = tracer.trace(Of, light.travel(Of), 0.0, np.inf)
+        sk.arc_edge = arc_edge
+        sk.arc_nodes = arc_nodes
+        sk.arc_start_blocker = back.solid_face
+        end_b = np.full(len(a0), -1, dtype=np.int64)
+        end_b[fwd_idx] = fw.solid_face
+        sk.arc_end_blocker = end_b
+        # receivers of each lit arc: its end blocker and every face grazed before it
+        rec_arc = np.concatenate([fwd_idx[fw.solid_face >= 0], fwd_idx[fw.graze_ray]])
+        rec_face = np.concatenate([fw.solid_face[fw.solid_face >= 0], fw.graze_face])
+        P0 = A[rec_arc] + (B - A)[rec_arc] * t0[rec_arc, None]
+        P1 = A[rec_arc] + (B - A)[rec_arc] * t1[rec_arc, None]
+        X0, ok0 = _project_to_face(scene, light, P0, rec_face)
+        X1, ok1 = _project_to_face(scene, light, P1, rec_face)
+        ok = ok0 & ok1 & (np.linalg.norm(X1 - X0, axis=1) > 0.5 * eps)
+        seg = Segments(rec_face[ok], X0[ok], X1[ok])
+        ep = np.full((len(a0), 2, 3), np.nan)
+        nsol = int((fw.solid_face >= 0).sum())
+        okk = ok[:nsol]
+        ep[rec_arc[:nsol][okk], 0] = X0[:nsol][okk]
+        ep[rec_arc[:nsol][okk], 1] = X1[:nsol][okk]
+        sk.arc_end_points = ep
+    with timer("validation"):
+        _validate_nodes(sk, scene, light, eps, tracer, occ, sil)
+    # i-edges always block: they are boundaries on both of their faces (seed 6.2.2)
+    segs = Segments(
+        np.concatenate([seg.face, iel.edge_faces[:, 0], iel.edge_faces[:, 1]]),
+        np.concatenate([seg.p0, iel.edge_p0, iel.edge_p0]),
+        np.concatenate([seg.p1, iel.edge_p1, iel.edge_p1]),
+    )
+    sk.n_crossing_pairs = n_pairs
+    return sk, segs
+
+
+def _free_offset(light, M, u, occ, delta):
+    """Points moved by delta from M, perpendicular to the light ray and to the edge, towards the
+    side that the silhouette edge's faces do not occupy."""
+    t = light.travel(M)
+    m = U.normalize(np.cross(t, u))
+    return M - (occ[:, None] * delta) * m
+
+
+def _project_to_face(scene: Scene, light, P: np.ndarray, face: np.ndarray):
+    """Where the light rays through P meet the planes of the given faces."""
+    n = scene.face_normals[face]
+    q = scene.face_centroid[face]
+    t = light.travel(P)
+    den = U.rowdot(n, t)
+    ok = np.abs(den) > 1e-12
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tau = U.rowdot(n, q - P) / den
+    X = P + t * np.where(ok, tau, 0)[:, None]
+    return X, ok
+
+
+def _validate_nodes(sk: Skeleton, scene, light, eps, tracer: Tracer, occ, sil):
+    """Start and end blockers of every node's line (cast both ways from the generators)."""
+    V = scene.vertices
+    E = scene.edges
+    P = sk.node_point
+    u = V[E[sil[sk.node_edge], 1]] - V[E[sil[sk.node_edge], 0]]
+    O = _free_offset(light, P, u, occ[sk.node_edge], 0.5 * eps)
+    back = tracer.trace(O, -light.travel(O), 0.0, light.distance(O))
+    fw = tracer.trace(O, light.travel(O), 0.0, np.inf)
+    sk.node_start_blocker = back.solid_face
+    sk.node_end_blocker = fw.solid_face
+    tb = np.where(np.isfinite(back.solid_t), back.solid_t, np.nan)
+    tf = np.where(np.isfinite(fw.solid_t), fw.solid_t, np.nan)
+    sk.node_start_point = O - light.travel(O) * tb[:, None]
+    sk.node_end_point = O + light.travel(O) * tf[:, None]
+    sk.node_valid = back.solid_face < 0

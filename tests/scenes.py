@@ -1,0 +1,78 @@
+"""Scene builders for the tests: (vertices, polygons) lists, built in code."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class Builder:
+    def __init__(self):
+        self.V: list = []
+        self.F: list = []
+
+    def add(self, verts, polys):
+        b = len(self.V)
+        self.V += [list(map(float, v)) for v in verts]
+        self.F += [[b + i for i in p] for p in polys]
+        return self
+
+    def quad(self, a, b, c, d):
+        return self.add([a, b, c, d], [[0, 1, 2, 3]])
+
+    def grid(self, x0, y0, x1, y1, nx, ny, z=0.0, tri=False):
+        xs = np.linspace(x0, x1, nx + 1)
+        ys = np.linspace(y0, y1, ny + 1)
+        verts = [[x, y, z] for y in ys for x in xs]
+        polys = []
+        for j in range(ny):
+            for i in range(nx):
+                a = j * (nx + 1) + i
+                b, c, d = a + 1, a + nx + 2, a + nx + 1
+                if tri:
+                    polys += [[a, b, c], [a, c, d]]
+                else:
+                    polys.append([a, b, c, d])
+        return self.add(verts, polys)
+
+    def box(self, lo, hi, soup=False, flip=()):
+        x0, y0, z0 = lo
+        x1, y1, z1 = hi
+        v = [[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0],
+             [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]]
+        f = [[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]]
+        f = [p[::-1] if i in flip else p for i, p in enumerate(f)]
+        if soup:
+            for p in f:
+                self.add([v[i] for i in p], [[0, 1, 2, 3]])
+            return self
+        return self.add(v, f)
+
+    def icosphere(self, center, r, sub=1):
+        t = (1 + 5**0.5) / 2
+        v = [[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t], [0, -1, -t],
+             [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]]
+        f = [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
+             [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
+             [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]]
+        v = [list(np.array(p) / np.linalg.norm(p)) for p in v]
+        for _ in range(sub):
+            cache = {}
+            nf = []
+
+            def mid(a, b):
+                k = (min(a, b), max(a, b))
+                if k not in cache:
+                    m = np.array(v[a]) + np.array(v[b])
+                    v.append(list(m / np.linalg.norm(m)))
+                    cache[k] = len(v) - 1
+                return cache[k]
+
+            for a, b, c in f:
+                ab, bc, ca = mid(a, b), mid(b, c), mid(c, a)
+                nf += [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
+            f = nf
+        v = [list(np.array(center) + r * np.array(p)) for p in v]
+        return self.add(v, f)
+
+    def arrays(self):
+        return np.array(self.V, dtype=np.float64), self.F

@@ -1,0 +1,186 @@
+"""Exact sun shadows on degenerate scenes, checked against the independent oracle."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from robust_skeleton import Scene, Sun, compute_shadows
+
+from .oracle import check_partition, check_shadows
+from .scenes import Builder
+
+DIAG_SUN = (1.0, 1.0, -1.0)  # along a diagonal: shadow edges run through grid vertices
+OBLIQUE = (0.31, 0.17, -1.0)
+
+
+def run(builder: Builder, direction, n_per_face=6, eps=None, min_checked=20, max_faces=None):
+    V, F = builder.arrays()
+    sc = Scene.from_polygons(V, F)
+    res = compute_shadows(sc, Sun(direction), eps=eps)
+    probs = check_partition(sc, res)
+    assert not probs, f"partition problems: {probs[:5]}"
+    n, bad, where = check_shadows(
+        sc.vertices, sc.face_offsets, sc.corner_verts, res, ("sun", direction),
+        n_per_face=n_per_face, max_faces=max_faces,
+    )
+    assert n >= min_checked, f"only {n} oracle points were unambiguous"
+    assert bad == 0, f"{bad} of {n} oracle points disagree, in output faces {sorted(set(where.tolist()))[:10]}"
+    # every input face is in the output; output polygons have no repeated vertex
+    assert set(res.source_face.tolist()) == set(range(sc.n_faces))
+    for i in range(res.n_faces):
+        c = res.corner_verts[res.face_offsets[i]:res.face_offsets[i + 1]]
+        assert len(set(c.tolist())) == len(c) >= 3
+    return sc, res
+
+
+def test_box_on_ground_shadow_area():
+    b = Builder().quad([-5, -5, 0], [5, -5, 0], [5, 5, 0], [-5, 5, 0]).box((-1, -1, 1), (1, 1, 2))
+    sc, res = run(b, (0.3, 0.2, -1))
+    A = res.face_areas()
+    g = res.source_face == 0
+    # shadow of a 2x2x1 box floating at z=1: the square swept by (0.3, 0.2) per unit height
+    assert A[g & ~res.lit].sum() == pytest.approx(4 + 2 * 0.3 + 2 * 0.2, rel=1e-9)
+    assert res.stats["arcs"] > 0 and res.stats["nodes"] > 0
+
+
+def test_aligned_city_on_grid_diagonal_sun():
+    b = Builder().grid(-6, -6, 6, 6, 12, 12, tri=True)
+    for i in range(-2, 2):
+        for j in range(-2, 2):
+            b.box((2 * i + 0.5, 2 * j + 0.5, 0), (2 * i + 1.5, 2 * j + 1.5, 1 + ((i + j) % 3)))
+    run(b, DIAG_SUN, n_per_face=4)
+
+
+def test_axis_aligned_sun_edges_along_light():
+    b = Builder().grid(-4, -4, 4, 4, 8, 8)
+    b.box((-1, -1, 0), (1, 1, 2)).box((1.5, -1, 0), (2.5, 1, 2))
+    run(b, (1.0, 0.0, -1.0))
+
+
+def test_coplanar_windows_on_wall():
+    b = Builder().quad([0, -3, 0], [0, 3, 0], [0, 3, 3], [0, -3, 3])  # wall x=0
+    for y in (-2, 0.5):
+        b.quad([0, y, 1], [0, y + 1, 1], [0, y + 1, 2], [0, y, 2])  # window exactly on the wall
+    b.quad([-5, -5, 0], [5, -5, 0], [5, 5, 0], [-5, 5, 0])
+    b.box((2, -0.5, 0), (2.5, 0.5, 2.5))  # a post casting onto the wall and the windows
+    run(b, (-1.0, 0.2, -0.6))
+
+
+def test_vertical_sun_walls_parallel_to_light():
+    b = Builder().grid(-4, -4, 4, 4, 4, 4)
+    b.box((-1, -1, 0), (1, 1, 2))
+    b.quad([2, -2, 0], [2, 2, 0], [2, 2, 2], [2, -2, 2])  # a free wall, parallel to the light
+    b.box((-3, 1.5, 1), (-2, 2.5, 1.5))
+    run(b, (0.0, 0.0, -1.0))
+
+
+def test_stacked_boxes_and_contacts():
+    b = Builder().grid(-5, -5, 5, 5, 5, 5)
+    b.box((-1, -1, 0), (1, 1, 1)).box((-1, -1, 1), (1, 1, 2))  # coincident faces
+    b.box((-0.5, -0.5, 2), (0.5, 0.5, 3))
+    b.icosphere((3, 3, 1.0), 1.0, sub=1)  # rests on (approximately) one vertex region
+    # slab leaning on one edge
+    b.add([[-4, 2, 0], [-2, 2, 0], [-2, 3, 1.5], [-4, 3, 1.5]], [[0, 1, 2, 3]])
+    run(b, OBLIQUE, n_per_face=4)
+
+
+def test_table_legs_touch_floor_and_top():
+    b = Builder().grid(-3, -3, 3, 3, 3, 3)
+    b.box((-1.5, -1, 1), (1.5, 1, 1.1))
+    for x in (-1.4, 1.3):
+        for y in (-0.9, 0.8):
+            b.box((x, y, 0), (x + 0.1, y + 0.1, 1))
+    run(b, (0.4, -0.3, -1.0), n_per_face=4)
+
+
+def test_sunk_and_interpenetrating():
+    b = Builder().grid(-4, -4, 4, 4, 4, 4)
+    b.box((-1, -1, -0.5), (1, 1, 1))  # sunk into the ground
+    b.box((0.5, 0.5, 0.2), (2, 2, 1.5))  # interpenetrates the first box
+    b.icosphere((-2.5, 2.0, 0.2), 0.8, sub=1)  # sunk sphere
+    sc, res = run(b, OBLIQUE, n_per_face=4)
+    assert res.stats["i_edges"] > 0
+
+
+def test_polygon_soup_and_flipped_windings():
+    b = Builder().grid(-4, -4, 4, 4, 4, 4)
+    b.box((-1, -1, 0.5), (1, 1, 1.5), soup=True)
+    b.box((1.5, 1.5, 0.2), (2.5, 2.5, 1.2), flip=(0, 2, 4))
+    run(b, OBLIQUE)
+
+
+def test_non_manifold_open_and_single_plane():
+    b = Builder().quad([-4, -4, 0], [4, -4, 0], [4, 4, 0], [-4, 4, 0])
+    # three fins sharing one edge (non-manifold)
+    b.add([[0, 0, 1], [0, 0, 2], [1, 0, 1.5], [-0.5, 0.8, 1.5], [-0.5, -0.8, 1.5]],
+          [[0, 1, 2], [0, 1, 3], [0, 1, 4]])
+    # an open box (no top)
+    b.add([[2, 2, 0.5], [3, 2, 0.5], [3, 3, 0.5], [2, 3, 0.5], [2, 2, 1.5], [3, 2, 1.5], [3, 3, 1.5], [2, 3, 1.5]],
+          [[0, 3, 2, 1], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]])
+    run(b, OBLIQUE)
+
+
+def test_single_plane_alone():
+    b = Builder().quad([0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0])
+    sc, res = run(b, OBLIQUE, min_checked=3)
+    assert res.n_faces == 1 and res.lit.all()
+
+
+def test_tiny_sliver_zero_area_duplicates_tjunctions():
+    b = Builder().grid(-3, -3, 3, 3, 3, 3)
+    b.box((-1, -1, 1), (1, 1, 1.5))
+    e = 1e-7
+    b.add([[0.2, 0.2, 2], [0.2 + e, 0.2, 2], [0.2, 0.2 + e, 2]], [[0, 1, 2]])  # smaller than eps
+    b.add([[-2, 2, 1], [2, 2, 1], [0, 2 + 1e-6, 1]], [[0, 1, 2]])  # sliver
+    b.add([[1, -2, 1], [2, -2, 1], [3, -2, 1]], [[0, 1, 2]])  # zero area
+    b.add([[2, 0, 1], [2.5, 0, 1], [2.5, 0, 1], [2.5, 0.5, 1]], [[0, 1, 2, 3]])  # duplicate vertex
+    # T-junction: a quad whose edge carries an extra vertex, next to two quads
+    b.add([[-2.5, -2.5, 0.5], [-1.5, -2.5, 0.5], [-0.5, -2.5, 0.5], [-0.5, -1.5, 0.5], [-2.5, -1.5, 0.5],
+           [-1.5, -0.5, 0.5], [-2.5, -0.5, 0.5], [-0.5, -0.5, 0.5]],
+          [[0, 1, 2, 3, 4], [4, 3, 7, 5, 6]])
+    run(b, OBLIQUE, min_checked=20)
+
+
+def test_concave_ngons():
+    b = Builder()
+    # concave receiver: an L-shaped ground n-gon
+    b.add([[-4, -4, 0], [4, -4, 0], [4, 0, 0], [0, 0, 0], [0, 4, 0], [-4, 4, 0]], [[0, 1, 2, 3, 4, 5]])
+    # concave occluder: a star
+    ang = np.linspace(0, 2 * np.pi, 11)[:-1]
+    r = np.where(np.arange(10) % 2 == 0, 1.5, 0.6)
+    star = [[-1.5 + r[i] * np.cos(a), 1.5 + r[i] * np.sin(a), 1.5] for i, a in enumerate(ang)]
+    b.add(star, [list(range(10))])
+    run(b, OBLIQUE, n_per_face=20)
+
+
+def test_oracle_catches_wrong_flags_and_missing_splits():
+    """The oracle is not vacuous: it rejects a result with a flipped face and an unsplit face."""
+    b = Builder().quad([-5, -5, 0], [5, -5, 0], [5, 5, 0], [-5, 5, 0]).box((-1, -1, 1), (1, 1, 2))
+    V, F = b.arrays()
+    sc = Scene.from_polygons(V, F)
+    res = compute_shadows(sc, Sun(OBLIQUE))
+    res.lit[np.flatnonzero(res.source_face == 0)[0]] ^= True
+    n, bad, _ = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, res, ("sun", OBLIQUE))
+    assert bad > 0
+    # a result that does not split the ground at all
+    res2 = compute_shadows(Scene.from_polygons(V, F[:1]), Sun(OBLIQUE))
+    res2.lit[:] = True
+    n, bad, _ = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, res2, ("sun", OBLIQUE))
+    assert bad > 0
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_large_random_scene(seed):
+    rng = np.random.default_rng(seed)
+    b = Builder().grid(-10, -10, 10, 10, 20, 20, tri=True)
+    for _ in range(60):
+        c = rng.uniform(-8, 8, 2)
+        s = rng.uniform(0.3, 1.5, 3)
+        z0 = rng.uniform(-0.3, 2.0)
+        b.box((c[0], c[1], z0), (c[0] + s[0], c[1] + s[1], z0 + s[2]), soup=bool(rng.random() < 0.3))
+    for _ in range(200):
+        p = rng.uniform(-8, 8, 3) * [1, 1, 0.3] + [0, 0, 2.5]
+        b.add([p, p + rng.normal(0, 0.6, 3), p + rng.normal(0, 0.6, 3)], [[0, 1, 2]])
+    d = tuple(rng.normal(0, 0.4, 3) + [0, 0, -1])
+    run(b, d, n_per_face=3, max_faces=1500, min_checked=1000)
