@@ -152,11 +152,11 @@ class Arrangement:
         rec_t += [t[ip], u[ip]]
         rec_pid += [xp, xp]
         # end points within eps of the other segment (T-junctions, overlaps, touching ends)
-        for (S, S0, rS, lS, items_S), (T_items, T_pid, T_pts) in (
-            ((A, P0, rA, lA, A), (B, item_pid0[B], Q0)),
-            ((A, P0, rA, lA, A), (B, item_pid1[B], Q1)),
-            ((B, Q0, rB, lB, B), (A, item_pid0[A], P0)),
-            ((B, Q0, rB, lB, B), (A, item_pid1[A], P1)),
+        for (S0, rS, lS, items_S), (T_pid, T_pts) in (
+            ((P0, rA, lA, A), (item_pid0[B], Q0)),
+            ((P0, rA, lA, A), (item_pid1[B], Q1)),
+            ((Q0, rB, lB, B), (item_pid0[A], P0)),
+            ((Q0, rB, lB, B), (item_pid1[A], P1)),
         ):
             L2 = np.maximum(lS * lS, 1e-300)
             tt = U.rowdot(T_pts - S0, rS) / L2
@@ -182,7 +182,6 @@ class Arrangement:
         eid = sc.corner_edge[bcorner]
         fwd = sc.corner_edge_forward[bcorner]
         te = np.where(fwd, rec_t[onb], 1 - rec_t[onb])
-        Ecnt = len(sc.edges)
         used_e = np.unique(sc.corner_edge[bc])
         all_e = np.concatenate([eid, used_e, used_e])
         all_t = np.concatenate([te, np.zeros(len(used_e)), np.ones(len(used_e))])

@@ -268,7 +268,8 @@ def build_skeleton(
         node_kind = kinds[firsts]
         node_other = n_other[firsts]
         node_ngen = np.bincount(cl, minlength=ncl) + 2
-        node_point = V[E[sil[node_edge], 0]] + (V[E[sil[node_edge], 1]] - V[E[sil[node_edge], 0]]) * node_t[:, None]
+        ea, eb = V[E[sil[node_edge], 0]], V[E[sil[node_edge], 1]]
+        node_point = ea + (eb - ea) * node_t[:, None]
     sk = Skeleton(
         E[sil], sil, node_edge, node_t, node_point, node_kind, node_other, node_ngen,
         n_candidate_nodes=int(n_cand),

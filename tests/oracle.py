@@ -204,7 +204,6 @@ def check_partition(scene, res, n_pts=40, seed=1, rel=1e-7):
         if len(pieces) == 1:
             continue
         o = P[0]
-        Q = np.stack([(P - o) @ x, (P - o) @ y], axis=1)
         pts = sample_in_polygon(P, n_pts, 1e-6 * np.sqrt(area), rng)
         p2 = np.stack([(pts - o) @ x, (pts - o) @ y], axis=1)
         count = np.zeros(len(pts), int)

@@ -25,7 +25,8 @@ def run(builder: Builder, direction, n_per_face=6, eps=None, min_checked=20, max
         n_per_face=n_per_face, max_faces=max_faces,
     )
     assert n >= min_checked, f"only {n} oracle points were unambiguous"
-    assert bad == 0, f"{bad} of {n} oracle points disagree, in output faces {sorted(set(where.tolist()))[:10]}"
+    wrong = sorted(set(where.tolist()))[:10]
+    assert bad == 0, f"{bad} of {n} oracle points disagree, in output faces {wrong}"
     # every input face is in the output; output polygons have no repeated vertex
     assert set(res.source_face.tolist()) == set(range(sc.n_faces))
     for i in range(res.n_faces):
@@ -116,7 +117,8 @@ def test_non_manifold_open_and_single_plane():
     b.add([[0, 0, 1], [0, 0, 2], [1, 0, 1.5], [-0.5, 0.8, 1.5], [-0.5, -0.8, 1.5]],
           [[0, 1, 2], [0, 1, 3], [0, 1, 4]])
     # an open box (no top)
-    b.add([[2, 2, 0.5], [3, 2, 0.5], [3, 3, 0.5], [2, 3, 0.5], [2, 2, 1.5], [3, 2, 1.5], [3, 3, 1.5], [2, 3, 1.5]],
+    b.add([[2, 2, 0.5], [3, 2, 0.5], [3, 3, 0.5], [2, 3, 0.5],
+           [2, 2, 1.5], [3, 2, 1.5], [3, 3, 1.5], [2, 3, 1.5]],
           [[0, 3, 2, 1], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]])
     run(b, OBLIQUE)
 
@@ -166,7 +168,9 @@ def test_oracle_catches_wrong_flags_and_missing_splits():
     # a result that does not split the ground at all
     res2 = compute_shadows(Scene.from_polygons(V, F[:1]), Sun(OBLIQUE))
     res2.lit[:] = True
-    n, bad, _ = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, res2, ("sun", OBLIQUE))
+    n, bad, _ = check_shadows(
+        sc.vertices, sc.face_offsets, sc.corner_verts, res2, ("sun", OBLIQUE), n_per_face=400
+    )
     assert bad > 0
 
 

@@ -1,0 +1,33 @@
+# Exact Shadows: one command per job. Each creates .venv (Python 3.11) with the pinned versions.
+PY ?= python3.11
+VENV ?= .venv
+VPY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: test demo bench lint clean
+
+$(STAMP): requirements.txt
+	@command -v $(PY) >/dev/null 2>&1 || { echo "need $(PY) on PATH (or make PY=/path/to/python3.11)"; exit 1; }
+	$(PY) -m venv $(VENV)
+	$(VPY) -m pip install --quiet --upgrade pip
+	$(VPY) -m pip install --quiet -r requirements.txt
+	touch $(STAMP)
+
+## test: lint, then the whole test suite
+test: $(STAMP)
+	$(VPY) -m ruff check robust_skeleton tests bench
+	$(VPY) -m pytest
+
+## demo: the main job on the built-in demo scene (writes out/demo.obj and prints the summary)
+demo: $(STAMP)
+	$(VPY) -m robust_skeleton.demo --out out
+
+## bench: benchmark table (needs ../shared/meshes for the bunny field)
+bench: $(STAMP)
+	$(VPY) bench/bench.py
+
+lint: $(STAMP)
+	$(VPY) -m ruff check robust_skeleton tests bench
+
+clean:
+	rm -rf $(VENV) out .pytest_cache

@@ -1,0 +1,93 @@
+"""Benchmark: one row per scene (run in its own process for its peak memory).
+
+Usage: python bench/bench.py [scene ...]   (scenes: bunny_field forest city, light: sun)
+Prints faces, silhouette edges, nodes, arcs, output faces, seconds per phase, total, peak memory,
+and the floor: Embree building its BVH and casting one shadow ray per input face.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, ".."))
+sys.path.insert(0, HERE)
+
+SUN = (0.4, 0.3, -1.0)
+
+
+
+def one(name: str, light: str) -> dict:
+    import numpy as np
+    import scenes
+    from embreex import rtcore_scene as rtcs
+    from embreex.mesh_construction import TriangleMesh
+
+    from robust_skeleton import PointLight, Scene, Sun, compute_shadows
+
+    V, off, cv = getattr(scenes, name)()
+    sc = Scene(V, off, cv)
+    if light == "sun":
+        L = Sun(SUN)
+    else:
+        lo, hi = sc.bbox
+        L = PointLight(tuple((lo + hi) / 2 + [0, 0, 0.6 * (hi[2] - lo[2])]))
+    t0 = time.perf_counter()
+    res = compute_shadows(sc, L)
+    total = time.perf_counter() - t0
+    # floor: Embree, one shadow ray per input face (centroid towards the light)
+    t1 = time.perf_counter()
+    tris, _, _ = sc.triangles
+    tv = sc.tri_vertices.astype(np.float32)
+    es = rtcs.EmbreeScene()
+    TriangleMesh(es, tv)
+    c = sc.face_centroid.astype(np.float32)
+    d = -L.travel(sc.face_centroid).astype(np.float32)
+    es.run(c + d * np.float32(1e-4 * sc.diagonal), d, query="OCCLUDED")
+    floor = time.perf_counter() - t1
+    st = res.stats
+    return dict(
+        scene=name, light=light, faces=sc.n_faces, sil=st["silhouette_edges"], nodes=st["nodes"],
+        arcs=st["arcs"], out=st["faces_out"], phases=st["seconds"], total=total,
+        peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, floor=floor,
+    )
+
+
+def main(argv):
+    if len(argv) >= 2 and argv[0] == "--one":
+        print(json.dumps(one(argv[1], argv[2])))
+        return 0
+    jobs = [a.split(":") if ":" in a else (a, "sun") for a in argv] or [
+        ("bunny_field", "sun"), ("forest", "sun"), ("city", "sun"),
+    ]
+    rows = []
+    for name, light in jobs:
+        out = subprocess.run(
+            [sys.executable, __file__, "--one", name, light], capture_output=True, text=True
+        )
+        if out.returncode != 0:
+            print(f"{name}: failed\n{out.stderr[-2000:]}", file=sys.stderr)
+            continue
+        rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
+        r = rows[-1]
+        print(f"# {name}/{light}: {r['total']:.2f} s", file=sys.stderr)
+    phases = ["setup", "intersections", "silhouettes", "nodes", "arcs", "validation", "split",
+              "classify", "merge", "output"]
+    print("| scene | light | faces | silh. edges | nodes | arcs | faces out | "
+          + " | ".join(phases) + " | total s | peak MB | Embree floor s | ratio |")
+    print("|" + "---|" * (11 + len(phases)))
+    for r in rows:
+        ph = " | ".join(f"{r['phases'].get(p, 0):.2f}" for p in phases)
+        print(f"| {r['scene']} | {r['light']} | {r['faces']} | {r['sil']} | {r['nodes']} | {r['arcs']} | "
+              f"{r['out']} | {ph} | {r['total']:.2f} | {r['peak_mb']:.0f} | {r['floor']:.3f} | "
+              f"{r['total'] / r['floor']:.0f}x |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))

@@ -1,0 +1,107 @@
+"""Built-in demo scene (ground, boxes, a sphere, a table, a sun at 15:00), shadows, summary.
+
+Run: ``python -m robust_skeleton.demo --out out`` (``make demo``). Writes ``out/demo.obj`` with
+materials ``lit`` and ``shadow`` and prints the summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+import numpy as np
+
+from . import Scene, Sun, compute_shadows
+
+
+def sun_direction(hour: float = 15.0, latitude: float = 48.85, day_of_year: int = 172) -> np.ndarray:
+    """Direction of sunlight travel (x east, y north, z up) at a solar hour, latitude and day."""
+    decl = np.radians(23.44) * np.sin(2 * np.pi * (284 + day_of_year) / 365)
+    lat = np.radians(latitude)
+    H = np.radians(15.0 * (hour - 12.0))
+    alt = np.arcsin(np.sin(lat) * np.sin(decl) + np.cos(lat) * np.cos(decl) * np.cos(H))
+    az = np.arctan2(-np.sin(H), np.tan(decl) * np.cos(lat) - np.sin(lat) * np.cos(H))  # from north
+    to_sun = np.array([np.cos(alt) * np.sin(az), np.cos(alt) * np.cos(az), np.sin(alt)])
+    return -to_sun
+
+
+def demo_scene() -> tuple[np.ndarray, list[list[int]]]:
+    V: list = []
+    F: list = []
+
+    def add(verts, polys):
+        b = len(V)
+        V.extend(verts)
+        F.extend([[b + i for i in p] for p in polys])
+
+    def box(lo, hi):
+        x0, y0, z0 = lo
+        x1, y1, z1 = hi
+        add([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0], [x0, y0, z1], [x1, y0, z1],
+             [x1, y1, z1], [x0, y1, z1]],
+            [[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]])
+
+    n = 10
+    xs = np.linspace(-6, 6, n + 1)
+    add([[x, y, 0.0] for y in xs for x in xs],
+        [[j * (n + 1) + i, j * (n + 1) + i + 1, (j + 1) * (n + 1) + i + 1, (j + 1) * (n + 1) + i]
+         for j in range(n) for i in range(n)])
+    box((-4, -3, 0), (-2.5, -1.5, 2.5))
+    box((1, 2, 0), (2, 3, 1))
+    # table: top and four legs touching floor and top
+    box((-1.5, -1, 1.0), (1.5, 1, 1.1))
+    for x in (-1.4, 1.3):
+        for y in (-0.9, 0.8):
+            box((x, y, 0), (x + 0.1, y + 0.1, 1.0))
+    # a faceted sphere resting on the ground (sunk a little)
+    t = (1 + 5**0.5) / 2
+    ico = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t], [0, -1, -t],
+                    [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]], float)
+    ico /= np.linalg.norm(ico, axis=1, keepdims=True)
+    add((ico * 0.8 + [3.5, -2.5, 0.75]).tolist(),
+        [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4], [11, 10, 2],
+         [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5],
+         [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]])
+    return np.array(V, float), F
+
+
+def write_obj(path: str, res) -> None:
+    """OBJ with two materials (lit, shadow)."""
+    with open(path, "w") as f:
+        f.write("# Exact Shadows demo\nmtllib demo.mtl\n")
+        np.savetxt(f, res.vertices, fmt="v %.9g %.9g %.9g")
+        for state, name in ((True, "lit"), (False, "shadow")):
+            f.write(f"usemtl {name}\n")
+            for i in np.flatnonzero(res.lit == state):
+                c = res.corner_verts[res.face_offsets[i] : res.face_offsets[i + 1]] + 1
+                f.write("f " + " ".join(map(str, c)) + "\n")
+    with open(os.path.join(os.path.dirname(path), "demo.mtl"), "w") as f:
+        f.write("newmtl lit\nKd 0.95 0.85 0.6\nnewmtl shadow\nKd 0.15 0.18 0.3\n")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--out", default="out")
+    ap.add_argument("--hour", type=float, default=15.0)
+    a = ap.parse_args(argv)
+    V, F = demo_scene()
+    scene = Scene.from_polygons(V, F)
+    d = sun_direction(a.hour)
+    res = compute_shadows(scene, Sun(tuple(d)))
+    os.makedirs(a.out, exist_ok=True)
+    write_obj(os.path.join(a.out, "demo.obj"), res)
+    A = res.face_areas()
+    ground = res.source_face < 100
+    st = res.stats
+    print(f"sun direction {np.round(d, 4).tolist()} (15:00, latitude 48.85, 21 June)")
+    print(f"faces in {st['faces_in']}, faces out {st['faces_out']}, silhouette edges "
+          f"{st['silhouette_edges']}, nodes {st['nodes']}, arcs {st['arcs']}")
+    print(f"ground: {A[ground].sum():.3f} m2, in shadow {A[ground & ~res.lit].sum():.3f} m2 "
+          f"({100 * A[ground & ~res.lit].sum() / A[ground].sum():.2f} %)")
+    print(f"all faces lit {100 * A[res.lit].sum() / A.sum():.2f} %, {st['total_seconds']:.3f} s")
+    print(f"wrote {os.path.join(a.out, 'demo.obj')}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
