@@ -78,50 +78,63 @@ def bunny_field(copies=6, seed=0):
     return _merge(parts)
 
 
-def forest(n_trees=49, seed=0):
-    """Trees of thin branches (triangular prisms) and many small leaf quads, ~200k faces."""
+def forest(n_trees=29, seed=0):
+    """Trees of thin branches (8-sided tubes in 4 rings) and small bent leaves (3x3 quad grids),
+    about 200k faces; silhouette ratio near the seed's trees."""
     rng = np.random.default_rng(seed)
     parts = [ground(60, 30)]
     for _ in range(n_trees):
         base = np.r_[rng.uniform(-25, 25, 2), 0.0]
         Vb, Fb = [], []
 
-        def prism(a, b, r):
+        def tube(a, b, r, sides=8, rings=4):
             d = b - a
             d /= np.linalg.norm(d)
             t = np.cross(d, [0.3, 0.5, 0.8])
             t /= np.linalg.norm(t)
             s = np.cross(d, t)
             k = len(Vb)
-            for p in (a, b):
-                for j in range(3):
-                    ang = 2 * np.pi * j / 3
+            for i in range(rings + 1):
+                p = a + (b - a) * i / rings
+                for j in range(sides):
+                    ang = 2 * np.pi * j / sides
                     Vb.append(p + r * (np.cos(ang) * t + np.sin(ang) * s))
-            for j in range(3):
-                j2 = (j + 1) % 3
-                Fb.append([k + j, k + j2, k + 3 + j2, k + 3 + j])
+            for i in range(rings):
+                for j in range(sides):
+                    j2 = (j + 1) % sides
+                    Fb.append([k + i * sides + j, k + i * sides + j2, k + (i + 1) * sides + j2,
+                               k + (i + 1) * sides + j])
+
+        def leaf(c):
+            u = rng.normal(size=3)
+            u /= np.linalg.norm(u)
+            w = np.cross(u, rng.normal(size=3))
+            w /= np.linalg.norm(w)
+            nrm = np.cross(u, w)
+            k = len(Vb)
+            s = 0.08
+            for i in range(4):
+                for j in range(4):
+                    bend = 0.01 * ((i - 1.5) ** 2 + (j - 1.5) ** 2)
+                    Vb.append(c + s * ((i - 1.5) * u + (j - 1.5) * w) + bend * nrm)
+            for i in range(3):
+                for j in range(3):
+                    a0 = k + 4 * i + j
+                    Fb.append([a0, a0 + 4, a0 + 5, a0 + 1])
 
         def grow(p, d, length, r, depth):
             q = p + d * length
-            prism(p, q, r)
+            tube(p, q, r)
             if depth == 0:
-                for _ in range(12):
-                    c = q + rng.normal(0, 0.35, 3)
-                    u = rng.normal(size=3)
-                    u /= np.linalg.norm(u)
-                    w = np.cross(u, rng.normal(size=3))
-                    w /= np.linalg.norm(w)
-                    k = len(Vb)
-                    s = 0.12
-                    Vb.extend([c, c + s * u, c + s * (u + w), c + s * w])
-                    Fb.append([k, k + 1, k + 2, k + 3])
+                for _ in range(4):
+                    leaf(q + rng.normal(0, 0.3, 3))
                 return
             for _ in range(3):
                 nd = d + rng.normal(0, 0.6, 3)
                 nd /= np.linalg.norm(nd)
                 grow(q, nd, length * 0.7, r * 0.6, depth - 1)
 
-        grow(base, np.array([0, 0, 1.0]), 2.5, 0.15, 5)
+        grow(base, np.array([0, 0, 1.0]), 2.5, 0.15, 4)
         Vb = np.array(Vb)
         Fb = np.array(Fb)
         parts.append((Vb, np.arange(0, 4 * len(Fb) + 1, 4), Fb.ravel()))

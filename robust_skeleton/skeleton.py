@@ -126,50 +126,68 @@ def silhouette_edges(scene: Scene, light, eps: float) -> tuple[np.ndarray, np.nd
 
 
 # ----------------------------------------------------------------- apparent crossings
-def _crossing_candidates(
-    scene: Scene, light, sil: np.ndarray, gp0: np.ndarray, gp1: np.ndarray, eps: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Pairs (silhouette index, g index) whose projections (seen from the light) share a cell of a
-    2-D grid in direction space (seed 6.2.1: the plane orthogonal to the sun; for a lamp, the six
-    faces of a cube around it)."""
-    V = scene.vertices
-    E = scene.edges
-    sp0, sp1 = V[E[sil, 0]], V[E[sil, 1]]
-    cs, c0s, c1s, pads = light.chart_segments(sp0, sp1, eps)
-    cg, c0g, c1g, padg = light.chart_segments(gp0, gp1, eps)
-    if cs.size == 0 or cg.size == 0:
-        z = np.zeros(0, dtype=np.int64)
-        return z, z
-    lens = np.abs(c1g[1] - c0g[1]).max(1)
-    med = float(np.median(lens[lens > 0])) if (lens > 0).any() else 1.0
-    h = max(med, 1e-12)
-    span = np.concatenate([c0g[1], c1g[1], c0s[1], c1s[1]])
-    ext = float(np.max(span.max(0) - span.min(0)))
-    h = max(h, ext / 4096)
-    origin = span.min(0)
-    for _ in range(10):
-        hs = np.full(len(cs), h)
-        hg = np.full(len(cg), h)
-        org_s = np.broadcast_to(origin, (len(cs), 2))
-        org_g = np.broadcast_to(origin, (len(cg), 2))
-        es, ixs, iys = U.segment_cells_2d(c0s[1], c1s[1], org_s, hs, pads)
-        eg, ixg, iyg = U.segment_cells_2d(c0g[1], c1g[1], org_g, hg, padg)
-        if len(eg) + len(es) <= 40 * (len(cg) + len(cs)) + 10000:
-            break
-        h *= 2
+class _ChartGrid:
+    """All edges and i-edges seen from the light, rasterised once into a 2-D grid in direction
+    space (seed 6.2.1: the plane orthogonal to the sun; for a lamp, the six faces of a cube)."""
+
     M = np.int64(1 << 24)
-    ks = (c0s[0][es] * M + ixs) * M + iys
-    kg = (c0g[0][eg] * M + ixg) * M + iyg
-    a, b = U.cross_pairs_in_groups(ks, cs[es], kg, cg[eg])
-    return a, b
+
+    def __init__(self, light, gp0, gp1, eps):
+        self.light, self.eps = light, eps
+        cg, c0g, c1g, padg = light.chart_segments(gp0, gp1, eps)
+        self.empty = cg.size == 0
+        if self.empty:
+            return
+        lens = np.abs(c1g[1] - c0g[1]).max(1)
+        med = float(np.median(lens[lens > 0])) if (lens > 0).any() else 1.0
+        span = np.concatenate([c0g[1], c1g[1]])
+        ext = float(np.max(span.max(0) - span.min(0)))
+        self.h = max(med, ext / 4096, 1e-12)
+        self.origin = span.min(0) - 1.0 * self.h
+        eg, ixg, iyg = U.segment_cells_2d(
+            c0g[1], c1g[1], np.broadcast_to(self.origin, (len(cg), 2)), np.full(len(cg), self.h), padg
+        )
+        kg = (c0g[0][eg] * self.M + ixg) * self.M + iyg
+        o = np.argsort(kg, kind="stable")
+        self.kg, self.ig = kg[o], cg[eg][o]
+
+    def candidates(self, p0, p1):
+        """Pairs (segment index, grid edge index) that share a cell."""
+        z = np.zeros(0, dtype=np.int64)
+        if self.empty:
+            return z, z
+        cs, c0s, c1s, pads = self.light.chart_segments(p0, p1, self.eps)
+        if cs.size == 0:
+            return z, z
+        es, ixs, iys = U.segment_cells_2d(
+            c0s[1], c1s[1], np.broadcast_to(self.origin, (len(cs), 2)), np.full(len(cs), self.h), pads
+        )
+        ks = (c0s[0][es] * self.M + ixs) * self.M + iys
+        lo = np.searchsorted(self.kg, ks, side="left")
+        hi = np.searchsorted(self.kg, ks, side="right")
+        cnt = hi - lo
+        a = np.repeat(cs[es], cnt)
+        b = self.ig[np.repeat(lo, cnt) + U.ragged_arange(cnt)]
+        return U.unique_pairs(a, b)
 
 
-def _crossings(scene, light, sil, occ, gp0, gp1, gid, eps):
+def _crossings(scene, light, sil, occ, gp0, gp1, gid, eps, chunk=4000):
     """Parameters along silhouette edges where any edge or i-edge crosses them as seen from the
-    light (light + E + E nodes), including edges running along them within eps."""
+    light (light + E + E nodes), including edges running along them within eps. Works through the
+    silhouette edges in chunks to bound memory."""
+    grid = _ChartGrid(light, gp0, gp1, eps)
+    out = [_crossings_chunk(scene, light, grid, sil, gp0, gp1, gid, eps,
+                            np.arange(i, min(i + chunk, len(sil))))
+           for i in range(0, max(len(sil), 1), chunk)]
+    return (np.concatenate([o[0] for o in out]), np.concatenate([o[1] for o in out]),
+            np.concatenate([o[2] for o in out]), sum(o[3] for o in out))
+
+
+def _crossings_chunk(scene, light, grid, sil_all, gp0, gp1, gid, eps, part):
     V = scene.vertices
     E = scene.edges
-    si, gi = _crossing_candidates(scene, light, sil, gp0, gp1, eps)
+    sil = sil_all[part]
+    si, gi = grid.candidates(V[E[sil, 0]], V[E[sil, 1]])
     keep = gid[gi] != sil[si]
     si, gi = si[keep], gi[keep]
     A, B = V[E[sil[si], 0]], V[E[sil[si], 1]]
@@ -206,7 +224,7 @@ def _crossings(scene, light, sil, occ, gp0, gp1, gid, eps):
         out_s.append(np.clip(t_[okp], 0, 1))
         out_e.append(si[okp])
         out_o.append(gi[okp])
-    return np.concatenate(out_e), np.concatenate(out_s), np.concatenate(out_o), len(si)
+    return part[np.concatenate(out_e)], np.concatenate(out_s), np.concatenate(out_o), len(si)
 
 
 def build_skeleton(
