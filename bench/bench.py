@@ -1,6 +1,6 @@
 """Benchmark: one row per scene (run in its own process for its peak memory).
 
-Usage: python bench/bench.py [scene ...]   (scenes: bunny_field forest city, light: sun)
+Usage: python bench/bench.py [scene[:light] ...]  (scenes: bunny_field forest city room; light: sun, point)
 Prints faces, silhouette edges, nodes, arcs, output faces, seconds per phase, total, peak memory,
 and the floor: Embree building its BVH and casting one shadow ray per input face.
 """
@@ -36,7 +36,10 @@ def one(name: str, light: str) -> dict:
         L = Sun(SUN)
     else:
         lo, hi = sc.bbox
-        L = PointLight(tuple((lo + hi) / 2 + [0, 0, 0.6 * (hi[2] - lo[2])]))
+        c = (lo + hi) / 2
+        # above the field / bunnies; inside the room: under the ceiling, off-centre
+        z = c[2] + 0.8 * (hi[2] - lo[2]) if name != "room" else 2.6
+        L = PointLight((c[0] + 0.13 * (hi[0] - lo[0]), c[1] + 0.07 * (hi[1] - lo[1]), z))
     t0 = time.perf_counter()
     res = compute_shadows(sc, L)
     total = time.perf_counter() - t0
@@ -63,7 +66,8 @@ def main(argv):
         print(json.dumps(one(argv[1], argv[2])))
         return 0
     jobs = [a.split(":") if ":" in a else (a, "sun") for a in argv] or [
-        ("bunny_field", "sun"), ("forest", "sun"), ("city", "sun"),
+        ("bunny_field", "sun"), ("bunny_field", "point"), ("forest", "sun"), ("city", "sun"),
+        ("room", "sun"), ("room", "point"),
     ]
     rows = []
     for name, light in jobs:

@@ -161,3 +161,37 @@ def city(nx=60, ny=60, seed=0):
     F = (f[None] + 8 * np.arange(n)[:, None, None]).reshape(-1, 4)
     parts.append((V, np.arange(0, 4 * len(F) + 1, 4), F.ravel()))
     return _merge(parts)
+
+
+def room(seed=0):
+    """A furnished room (walls, floor, ceiling, tables, chairs, shelves) with two bunnies on a table."""
+    rng = np.random.default_rng(seed)
+    parts = [ground(40, 5.0), ground(40, 5.0, z=3.0)]
+    boxes = [(-5, -5, 0, -4.9, 5, 3), (4.9, -5, 0, 5, 5, 3), (-5, -5, 0, 5, -4.9, 3), (-5, 4.9, 0, 5, 5, 3)]
+    for tx, ty in ((-2, -2), (2, 1.5)):
+        boxes.append((tx - 1, ty - 0.6, 0.75, tx + 1, ty + 0.6, 0.8))
+        for lx in (-0.95, 0.9):
+            for ly in (-0.55, 0.5):
+                boxes.append((tx + lx, ty + ly, 0, tx + lx + 0.05, ty + ly + 0.05, 0.75))
+    for _ in range(8):
+        cx, cy = rng.uniform(-4, 4, 2)
+        boxes.append((cx, cy, 0, cx + 0.45, cy + 0.45, 0.45))
+        boxes.append((cx, cy, 0.45, cx + 0.45, cy + 0.05, 0.95))
+    for i in range(5):
+        boxes.append((-4.8, -3 + i * 1.2, 0, -4.4, -2 + i * 1.2, 2.2))
+    b = np.array(boxes, dtype=float)
+    n = len(b)
+    x0, y0, z0, x1, y1, z1 = b.T
+    V = np.stack([np.stack(c, 1) for c in (
+        (x0, y0, z0), (x1, y0, z0), (x1, y1, z0), (x0, y1, z0), (x0, y0, z1), (x1, y0, z1), (x1, y1, z1), (x0, y1, z1)
+    )], 1).reshape(-1, 3)
+    f = np.array([[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]])
+    F = (f[None] + 8 * np.arange(n)[:, None, None]).reshape(-1, 4)
+    parts.append((V, np.arange(0, 4 * len(F) + 1, 4), F.ravel()))
+    Vb, ob, cb = read_off(os.path.join(MESHES, "bunny00.off"))
+    Vb = Vb - Vb.mean(0)
+    Vb *= 0.35 / np.abs(Vb).max()
+    for c in ((-2.4, -2.0), (-1.5, -1.9)):
+        W = Vb @ rot(rng).T
+        parts.append((W + [c[0], c[1], 0.8 - W[:, 2].min()], ob, cb))
+    return _merge(parts)

@@ -286,7 +286,7 @@ def _classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr) -
     the full circle, a face seen edge-on never blocks)."""
     sr, P = _sample_points(scene, regions, verts, arr)
     D = -light.travel(P)
-    tmax = light.distance(P)
+    tmax = light.distance(P) - eps  # surfaces within eps of a lamp do not block it
     tr = tracer.trace(P, D, eps, tmax)
     blocked = tr.solid_face >= 0
     certain = ~tr.unresolved

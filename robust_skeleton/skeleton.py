@@ -304,7 +304,7 @@ def build_skeleton(
         M = A + (B - A) * (0.5 * (t0 + t1))[:, None]
         # the arc's middle line, moved eps/2 to the free side of the silhouette edge
         O = _free_offset(light, M, B - A, occ[arc_edge], 0.5 * eps)
-        back = tracer.trace(O, -light.travel(O), 0.0, light.distance(O))
+        back = tracer.trace(O, -light.travel(O), 0.0, light.distance(O) - eps)
         lit = back.solid_face < 0
         fwd_idx = np.flatnonzero(lit)
         Of = O[fwd_idx]
@@ -370,7 +370,7 @@ def _validate_nodes(sk: Skeleton, scene, light, eps, tracer: Tracer, occ, sil):
     P = sk.node_point
     u = V[E[sil[sk.node_edge], 1]] - V[E[sil[sk.node_edge], 0]]
     O = _free_offset(light, P, u, occ[sk.node_edge], 0.5 * eps)
-    back = tracer.trace(O, -light.travel(O), 0.0, light.distance(O))
+    back = tracer.trace(O, -light.travel(O), 0.0, light.distance(O) - eps)
     fw = tracer.trace(O, light.travel(O), 0.0, np.inf)
     sk.node_start_blocker = back.solid_face
     sk.node_end_blocker = fw.solid_face

@@ -164,8 +164,10 @@ def check_shadows(scene_V, offsets, corners, res, light, n_per_face=6, margin=No
     else:
         L = np.asarray(light[1], float)
         D = L - S
-        tmax = np.linalg.norm(D, axis=1)
-        D = D / tmax[:, None]
+        dist = np.linalg.norm(D, axis=1)
+        D = D / dist[:, None]
+        # surfaces within a few eps of the lamp itself do not block it (documented convention)
+        tmax = dist - 3 * eps
     sh = B.shadowed(S, D, tmax, 2 * eps, margin)
     ok = sh >= 0
     expect_lit = sh == 0
