@@ -182,9 +182,9 @@ def room(seed=0):
     b = np.array(boxes, dtype=float)
     n = len(b)
     x0, y0, z0, x1, y1, z1 = b.T
-    V = np.stack([np.stack(c, 1) for c in (
-        (x0, y0, z0), (x1, y0, z0), (x1, y1, z0), (x0, y1, z0), (x0, y0, z1), (x1, y0, z1), (x1, y1, z1), (x0, y1, z1)
-    )], 1).reshape(-1, 3)
+    corners = ((x0, y0, z0), (x1, y0, z0), (x1, y1, z0), (x0, y1, z0),
+               (x0, y0, z1), (x1, y0, z1), (x1, y1, z1), (x0, y1, z1))
+    V = np.stack([np.stack(c, 1) for c in corners], 1).reshape(-1, 3)
     f = np.array([[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]])
     F = (f[None] + 8 * np.arange(n)[:, None, None]).reshape(-1, 4)
     parts.append((V, np.arange(0, 4 * len(F) + 1, 4), F.ravel()))

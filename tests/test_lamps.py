@@ -69,7 +69,8 @@ def test_lamp_inside_closed_object():
 def test_room_with_windows_aligned_with_lamp():
     b = Builder()
     # floor and ceiling, walls with two window openings whose edges line up with the lamp
-    b.quad([-3, -3, 0], [3, -3, 0], [3, 3, 0], [-3, 3, 0]).quad([-3, -3, 3], [-3, 3, 3], [3, 3, 3], [3, -3, 3])
+    b.quad([-3, -3, 0], [3, -3, 0], [3, 3, 0], [-3, 3, 0])
+    b.quad([-3, -3, 3], [-3, 3, 3], [3, 3, 3], [3, -3, 3])
     # wall x=3 with a window y in [-1, 1], z in [1, 2] (made of 4 quads around the opening)
     b.add([[3, -3, 0], [3, 3, 0], [3, 3, 1], [3, -3, 1]], [[0, 1, 2, 3]])
     b.add([[3, -3, 2], [3, 3, 2], [3, 3, 3], [3, -3, 3]], [[0, 1, 2, 3]])
