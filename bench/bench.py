@@ -67,7 +67,7 @@ def main(argv):
         return 0
     jobs = [a.split(":") if ":" in a else (a, "sun") for a in argv] or [
         ("bunny_field", "sun"), ("bunny_field", "point"), ("forest", "sun"), ("city", "sun"),
-        ("room", "sun"), ("room", "point"),
+        ("room", "sun"), ("room", "point"), ("bunny_field2", "sun"), ("bunny_field4", "sun"),
     ]
     rows = []
     for name, light in jobs:

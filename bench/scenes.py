@@ -195,3 +195,11 @@ def room(seed=0):
         W = Vb @ rot(rng).T
         parts.append((W + [c[0], c[1], 0.8 - W[:, 2].min()], ob, cb))
     return _merge(parts)
+
+
+def bunny_field2():
+    return bunny_field(copies=2)
+
+
+def bunny_field4():
+    return bunny_field(copies=4)

@@ -188,3 +188,26 @@ def test_large_random_scene(seed):
         b.add([p, p + rng.normal(0, 0.6, 3), p + rng.normal(0, 0.6, 3)], [[0, 1, 2]])
     d = tuple(rng.normal(0, 0.4, 3) + [0, 0, -1])
     run(b, d, n_per_face=3, max_faces=1500, min_checked=1000)
+
+
+def test_corner_weights_interpolate_linear_attributes_exactly():
+    """Planar-projected UVs carried by the corner weights match the output positions."""
+    b = Builder().grid(-4, -4, 4, 4, 3, 3).box((-1, -1, 0.5), (1, 1, 1.5))
+    b.add([[-4, -4, 0.2], [4, -4, 0.2], [4, 0, 0.2], [0, 0, 0.2], [0, 4, 0.2], [-4, 4, 0.2]],
+          [[0, 1, 2, 3, 4, 5]])  # a concave n-gon receiver
+    V, F = b.arrays()
+    sc = Scene.from_polygons(V, F)
+    res = compute_shadows(sc, Sun(OBLIQUE))
+    assert res.stats["split_faces"] > 3
+    uv_in = sc.vertices[sc.corner_verts][:, :2] * [0.25, 0.5] + [0.1, -0.3]
+    uv_out = res.corner_weights.interpolate(uv_in)
+    want = res.vertices[res.corner_verts][:, :2] * [0.25, 0.5] + [0.1, -0.3]
+    assert np.allclose(uv_out, want, atol=1e-9)
+    w = res.corner_weights
+    assert np.allclose(np.add.reduceat(w.weights, w.offsets[:-1]), 1.0)
+    # the weights only use corners of the output face's own source face
+    src_of_corner = np.repeat(np.arange(sc.n_faces), np.diff(sc.face_offsets))
+    out_face = np.repeat(res.source_face, np.diff(res.face_offsets))
+    assert (src_of_corner[w.corners] == np.repeat(out_face, np.diff(w.offsets))).all()
+    # boundary edges separate lit from shadowed output faces
+    assert len(res.boundary_edges) > 0
