@@ -159,11 +159,12 @@ def _split(arr: Arrangement, sf, q0, q1):
         verts = Vertices(len(sc.vertices), z, np.zeros(0), z, np.zeros((0, 2)))
         cyc = Cycles(z, z, z, z, z, z, np.zeros(0), z)
         return graph, verts, cyc
+    tiny = arr.eps**2  # cycles smaller than eps^2 are degenerate, not islands
     for _ in range(3):
         graph, verts = arr.build_graph(sf, q0, q1)
         cyc = arr.cycles(graph, verts)
         # per face: the outer cycle is the most negative; others with negative area are islands
-        neg = cyc.cyc_area < 0
+        neg = cyc.cyc_area < -tiny
         nneg = np.bincount(cyc.cyc_face[neg], minlength=sc.n_faces)
         bad = np.flatnonzero(nneg > 1)
         if bad.size == 0:
@@ -399,7 +400,7 @@ def _merge(arr: Arrangement, graph: Graph, verts, cyc: Cycles, regions: Regions,
     g2 = Graph(graph.face[~drop], graph.u[~drop], graph.v[~drop], graph.constraint[~drop])
     cyc2 = arr.cycles(g2, verts)
     # faces that stay simple: one outer cycle, no repeated vertex in a positive cycle
-    neg = cyc2.cyc_area < 0
+    neg = cyc2.cyc_area < -arr.eps**2
     nneg = np.bincount(cyc2.cyc_face[neg], minlength=sc.n_faces)
     posc = cyc2.cyc_area > 0
     he_pos = posc[cyc2.he_cycle]
