@@ -15,7 +15,7 @@ $(STAMP): requirements.txt
 
 ## test: lint, then the whole test suite
 test: $(STAMP)
-	$(VPY) -m ruff check robust_skeleton tests bench
+	$(VPY) -m ruff check robust_skeleton operators ui scripts tests bench __init__.py
 	$(VPY) -m pytest
 
 ## demo: the main job on the built-in demo scene (writes out/demo.obj and prints the summary)
@@ -27,7 +27,7 @@ bench: $(STAMP)
 	$(VPY) bench/bench.py
 
 lint: $(STAMP)
-	$(VPY) -m ruff check robust_skeleton tests bench
+	$(VPY) -m ruff check robust_skeleton operators ui scripts tests bench __init__.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -72,6 +72,48 @@ def _point_in_polygon(scene: Scene, face: np.ndarray, xy: np.ndarray, c2d: np.nd
     return inside, dmin
 
 
+def _merge_close(face: np.ndarray, xy: np.ndarray, g: float) -> np.ndarray:
+    """Labels that merge points of one face closer than g/2 on both axes (four offset grids,
+    so that no cell border separates two such points; chains merge transitively)."""
+    n = len(face)
+    lab = np.arange(n)
+    if n == 0:
+        return lab
+    keys = []
+    for ox, oy in ((0.0, 0.0), (0.5, 0.0), (0.0, 0.5), (0.5, 0.5)):
+        q = np.floor(xy / g + [ox, oy]).astype(np.int64)
+        k = np.stack([face, q[:, 0], q[:, 1]], axis=1)
+        keys.append(np.unique(k, axis=0, return_inverse=True)[1].ravel())
+    for _ in range(64):
+        old = lab
+        for inv in keys:
+            m = np.full(int(inv.max()) + 1, n, dtype=np.int64)
+            np.minimum.at(m, inv, lab)
+            lab = m[inv]
+        if np.array_equal(lab, old):
+            break
+    return lab
+
+
+def _along_boundary(scene: Scene, face, A, B, c2d, eps):
+    """Sub-edges AB that run along one edge of their face (both ends within eps of it)."""
+    k = scene.face_sizes[face]
+    rep = np.repeat(np.arange(len(face)), k)
+    c = scene.face_offsets[face][rep] + U.ragged_arange(k)
+    a = c2d[c]
+    ab = c2d[scene.corner_next[c]] - a
+    L2 = np.maximum(U.rowdot(ab, ab), 1e-300)
+
+    def dist(P):
+        t = np.clip(U.rowdot(P[rep] - a, ab) / L2, 0, 1)
+        return np.linalg.norm(P[rep] - (a + ab * t[:, None]), axis=1)
+
+    both = np.maximum(dist(A), dist(B)) <= eps
+    out = np.zeros(len(face), bool)
+    np.logical_or.at(out, rep, both)
+    return out
+
+
 class Arrangement:
     """Builds the split of every face that receives boundary segments."""
 
@@ -225,10 +267,8 @@ class Arrangement:
         # corners are original vertices
         pid_final[corner_pid] = sc.corner_verts[bc]
         rest = np.flatnonzero(pid_final < 0)
-        g = eps * 0.5
-        qk = np.round(pt_xy[rest] / g).astype(np.int64)
-        keyr = np.stack([pt_face[rest], qk[:, 0], qk[:, 1]], axis=1)
-        uk, first, inv = np.unique(keyr, axis=0, return_index=True, return_inverse=True)
+        lab = _merge_close(pt_face[rest], pt_xy[rest], eps * 0.5)
+        ul, first, inv = np.unique(lab, return_index=True, return_inverse=True)
         pid_final[rest] = n0 + n_split + inv.ravel()
         inner_face = pt_face[rest[first]]
         inner_xy = pt_xy[rest[first]]
@@ -241,10 +281,12 @@ class Arrangement:
         same = ci_[1:] == ci_[:-1]
         su, sv = cp_[:-1][same], cp_[1:][same]
         sface = it_face[ci_[:-1][same]]
-        mid_xy = 0.5 * (pt_xy_of(verts, sc, sface, su, self.c2d) + pt_xy_of(verts, sc, sface, sv, self.c2d))
+        xa = pt_xy_of(verts, sc, sface, su, self.c2d)
+        xb = pt_xy_of(verts, sc, sface, sv, self.c2d)
         good = su != sv
-        inside, dmin = _point_in_polygon(sc, sface, mid_xy, self.c2d)
-        good &= inside & (dmin > 0.5 * eps)
+        inside, _ = _point_in_polygon(sc, sface, 0.5 * (xa + xb), self.c2d)
+        # keep pieces inside the face, except those running along its boundary (already there)
+        good &= inside & ~_along_boundary(sc, sface, xa, xb, self.c2d, eps)
         su, sv, sface = su[good], sv[good], sface[good]
         # ---- sub-edges of face boundaries (with every split of their scene edge)
         bcs = bc

@@ -117,9 +117,9 @@ def compute_shadows(scene: Scene, light: Sun | PointLight, eps: float | None = N
         q0, q1 = to2d(p0, sf), to2d(p1, sf)
         ok = np.linalg.norm(q1 - q0, axis=1) > 0.5 * eps
         sf, q0, q1 = sf[ok], q0[ok], q1[ok]
-        graph, verts, cyc = _split(arr, sf, q0, q1)
+        graph, verts, cyc, island_faces = _split(arr, sf, q0, q1)
     with timer("classify"):
-        regions = _regions(scene, cyc, verts, arr)
+        regions = _regions(scene, cyc, verts, arr, island_faces)
         lit_r = _classify(scene, light, eps, tracer, regions, verts, arr)
     with timer("merge"):
         regions, lit_r = _merge(arr, graph, verts, cyc, regions, lit_r)
@@ -158,16 +158,16 @@ def _split(arr: Arrangement, sf, q0, q1):
         graph = Graph(z, z, z, np.zeros(0, bool))
         verts = Vertices(len(sc.vertices), z, np.zeros(0), z, np.zeros((0, 2)))
         cyc = Cycles(z, z, z, z, z, z, np.zeros(0), z)
-        return graph, verts, cyc
-    tiny = arr.eps**2  # cycles smaller than eps^2 are degenerate, not islands
-    for _ in range(3):
+        return graph, verts, cyc, z
+    tiny = (1e-3 * arr.eps) ** 2  # numerically flat cycles are degenerate, not islands
+    for it in range(3):
         graph, verts = arr.build_graph(sf, q0, q1)
         cyc = arr.cycles(graph, verts)
         # per face: the outer cycle is the most negative; others with negative area are islands
         neg = cyc.cyc_area < -tiny
         nneg = np.bincount(cyc.cyc_face[neg], minlength=sc.n_faces)
         bad = np.flatnonzero(nneg > 1)
-        if bad.size == 0:
+        if bad.size == 0 or it == 2:
             break
         outer = np.full(sc.n_faces, -1)
         ordr = np.argsort(cyc.cyc_area)[::-1]
@@ -197,7 +197,7 @@ def _split(arr: Arrangement, sf, q0, q1):
         sf = np.concatenate([sf, bf])
         q0 = np.concatenate([q0, b0])
         q1 = np.concatenate([q1, b1])
-    return graph, verts, cyc
+    return graph, verts, cyc, bad
 
 
 @dataclass
@@ -210,14 +210,18 @@ class Regions:
     cycle: np.ndarray  # cycle id in the arrangement (-1 for unsplit faces)
 
 
-def _regions(scene: Scene, cyc: Cycles, verts: Vertices, arr) -> Regions:
-    """Unsplit faces as they are, plus the positive cycles of split faces."""
+def _regions(scene: Scene, cyc: Cycles, verts: Vertices, arr, island_faces=None) -> Regions:
+    """Unsplit faces as they are, plus the positive cycles of split faces. Faces whose islands
+    could not be bridged are triangulated (outline, islands as holes) by manifold3d."""
     split = np.zeros(scene.n_faces, bool)
     split[cyc.cyc_face] = True
     uf = np.flatnonzero(~split)
     k = scene.face_sizes[uf]
     cc = scene.face_offsets[uf].repeat(k) + U.ragged_arange(k)
-    pos = np.flatnonzero(cyc.cyc_area > 0)
+    isl = np.zeros(scene.n_faces, bool)
+    if island_faces is not None and len(island_faces):
+        isl[island_faces] = True
+    pos = np.flatnonzero((cyc.cyc_area > 0) & ~isl[cyc.cyc_face])
     lens = np.diff(np.r_[cyc.cyc_start, len(cyc.he_u)])
     L = lens[pos]
     hi = cyc.cyc_start[pos].repeat(L) + U.ragged_arange(L)
@@ -227,6 +231,106 @@ def _regions(scene: Scene, cyc: Cycles, verts: Vertices, arr) -> Regions:
     np.cumsum(sizes, out=offs[1:])
     vids = np.concatenate([scene.corner_verts[cc], cyc.he_u[hi]])
     cycle = np.concatenate([np.full(len(uf), -1), pos])
+    if isl.any():
+        tf, tv = _triangulate_faces(scene, cyc, verts, arr, np.flatnonzero(isl))
+        face = np.concatenate([face, tf])
+        offs = np.concatenate([offs, offs[-1] + 3 * np.arange(1, len(tf) + 1)])
+        vids = np.concatenate([vids, tv.ravel()])
+        cycle = np.concatenate([cycle, np.full(len(tf), -1)])
+    return _split_pinched(Regions(face, offs, vids, cycle), scene, verts, arr)
+
+
+def _triangulate_faces(scene, cyc: Cycles, verts, arr, faces):
+    """Triangles of the arrangement's regions of a few faces: every cycle but the outer one,
+    nested as outlines and holes."""
+    import manifold3d
+
+    lens = np.diff(np.r_[cyc.cyc_start, len(cyc.he_u)])
+    tf, tv = [], []
+    for f in faces:
+        cs = np.flatnonzero(cyc.cyc_face == f)
+        outer = cs[np.argmin(cyc.cyc_area[cs])]
+        loops, ids = [], []
+        for c in cs:
+            if c == outer or abs(cyc.cyc_area[c]) <= (1e-3 * arr.eps) ** 2:
+                continue
+            h = cyc.cyc_start[c] + np.arange(lens[c])
+            v = cyc.he_u[h]
+            loops.append(pt_xy_of(verts, scene, np.full(len(v), f), v, arr.c2d))
+            ids.append(v)
+        if not loops:
+            continue
+        t = np.asarray(manifold3d.triangulate(loops), dtype=np.int64)
+        allv = np.concatenate(ids)
+        tf.append(np.full(len(t), f))
+        tv.append(allv[t])
+    if not tf:
+        return np.zeros(0, np.int64), np.zeros((0, 3), np.int64)
+    return np.concatenate(tf), np.concatenate(tv)
+
+
+def _split_pinched(regions: Regions, scene, verts, arr) -> Regions:
+    """Cycles that touch themselves at a vertex (two shadows meeting at a point) become separate
+    simple loops. Such cycles are rare, so the loop below runs over them only."""
+    n = np.diff(regions.offsets)
+    rid = np.repeat(np.arange(len(n)), n)
+    key = rid * np.int64(verts.n + 1) + regions.vids
+    ks = np.sort(key)
+    dup_r = np.unique(ks[1:][ks[1:] == ks[:-1]] // np.int64(verts.n + 1))
+    if dup_r.size == 0:
+        return regions
+    faces, loops, cycles = [], [], []
+    for r in dup_r:
+        seq = regions.vids[regions.offsets[r] : regions.offsets[r + 1]].tolist()
+        stack, pos = [], {}
+        out = []
+        for v in seq:
+            if v in pos:
+                k = pos[v]
+                out.append(stack[k:])
+                for w in stack[k + 1 :]:
+                    pos.pop(w, None)
+                stack = stack[: k + 1]
+            else:
+                pos[v] = len(stack)
+                stack.append(v)
+        out.append(stack)
+        f = int(regions.face[r])
+        good, areas, xys = [], [], []
+        for lp in out:
+            if len(lp) < 3:
+                continue
+            xy = pt_xy_of(verts, scene, np.full(len(lp), f), np.asarray(lp), arr.c2d)
+            a = 0.5 * np.sum(U.cross2(xy, np.roll(xy, -1, axis=0)))
+            if abs(a) <= arr.eps**2:
+                continue
+            good.append(lp)
+            areas.append(a)
+            xys.append(xy)
+        if any(a < 0 for a in areas):
+            # a hole touching the outline at a vertex: triangulate outline and holes together
+            import manifold3d
+
+            tris = np.asarray(manifold3d.triangulate(xys), dtype=np.int64)
+            allv = np.concatenate([np.asarray(lp, dtype=np.int64) for lp in good])
+            for t in tris:
+                faces.append(f)
+                loops.append(allv[t].tolist())
+                cycles.append(int(regions.cycle[r]))
+            continue
+        for lp in good:
+            faces.append(f)
+            loops.append(lp)
+            cycles.append(int(regions.cycle[r]))
+    keep = np.setdiff1d(np.arange(len(n)), dup_r)
+    L = n[keep]
+    v_keep = regions.vids[regions.offsets[keep].repeat(L) + U.ragged_arange(L)]
+    face = np.concatenate([regions.face[keep], np.asarray(faces, dtype=np.int64)])
+    sizes = np.concatenate([L, np.array([len(x) for x in loops], dtype=np.int64)])
+    offs = np.zeros(len(face) + 1, dtype=np.int64)
+    np.cumsum(sizes, out=offs[1:])
+    vids = np.concatenate([v_keep] + [np.asarray(x, dtype=np.int64) for x in loops])
+    cycle = np.concatenate([regions.cycle[keep], np.asarray(cycles, dtype=np.int64)])
     return Regions(face, offs, vids, cycle)
 
 
@@ -400,7 +504,7 @@ def _merge(arr: Arrangement, graph: Graph, verts, cyc: Cycles, regions: Regions,
     g2 = Graph(graph.face[~drop], graph.u[~drop], graph.v[~drop], graph.constraint[~drop])
     cyc2 = arr.cycles(g2, verts)
     # faces that stay simple: one outer cycle, no repeated vertex in a positive cycle
-    neg = cyc2.cyc_area < -arr.eps**2
+    neg = cyc2.cyc_area < -((1e-3 * arr.eps) ** 2)
     nneg = np.bincount(cyc2.cyc_face[neg], minlength=sc.n_faces)
     posc = cyc2.cyc_area > 0
     he_pos = posc[cyc2.he_cycle]

@@ -316,16 +316,25 @@ def build_skeleton(
         end_b[fwd_idx] = fw.solid_face
         sk.arc_end_blocker = end_b
         # receivers of each lit arc: its end blocker and every face grazed before it
-        rec_arc = np.concatenate([fwd_idx[fw.solid_face >= 0], fwd_idx[fw.graze_ray]])
-        rec_face = np.concatenate([fw.solid_face[fw.solid_face >= 0], fw.graze_face])
+        rec_arc = [fwd_idx[fw.solid_face >= 0], fwd_idx[fw.graze_ray]]
+        rec_face = [fw.solid_face[fw.solid_face >= 0], fw.graze_face]
+        nsol = len(rec_arc[0])
+        rec_arc = np.concatenate(rec_arc)
+        rec_face = np.concatenate(rec_face)
+        # one segment per (arc, face); the middle ray's end blocker first
+        key = rec_arc * (scene.n_faces + 1) + rec_face
+        _, first = np.unique(key, return_index=True)
+        first = np.sort(first)
+        rec_arc, rec_face = rec_arc[first], rec_face[first]
+        nsol = int((first < nsol).sum())
         P0 = A[rec_arc] + (B - A)[rec_arc] * t0[rec_arc, None]
         P1 = A[rec_arc] + (B - A)[rec_arc] * t1[rec_arc, None]
         X0, ok0 = _project_to_face(scene, light, P0, rec_face)
         X1, ok1 = _project_to_face(scene, light, P1, rec_face)
         ok = ok0 & ok1 & (np.linalg.norm(X1 - X0, axis=1) > 0.5 * eps)
         seg = Segments(rec_face[ok], X0[ok], X1[ok])
+        seg = _spill_to_neighbours(scene, light, eps, seg, P0[ok], P1[ok])
         ep = np.full((len(a0), 2, 3), np.nan)
-        nsol = int((fw.solid_face >= 0).sum())
         okk = ok[:nsol]
         ep[rec_arc[:nsol][okk], 0] = X0[:nsol][okk]
         ep[rec_arc[:nsol][okk], 1] = X1[:nsol][okk]
@@ -340,6 +349,62 @@ def build_skeleton(
     )
     sk.n_crossing_pairs = n_pairs
     return sk, segs
+
+
+def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Segments:
+    """A boundary segment that ends near its receiver's edge also goes to the faces across that
+    edge. Nodes merged within eps along a silhouette can hide a receiver change that, on a receiver
+    seen at a grazing angle, lies several eps from the edge; the extra copies (clipped to their
+    faces by the split) close such gaps. Extra splits are harmless: equal pieces merge again."""
+    if len(seg.face) == 0:
+        return seg
+    o, ax, ay = scene.face_frame
+    c2d = scene.corner_2d()
+    f = seg.face
+    cos = np.abs(U.rowdot(scene.face_normals[f], light.travel(0.5 * (P0 + P1))))
+    R = 4.0 * eps / np.maximum(cos, 0.05)
+    new_f, new_a, new_b = [], [], []
+    cw = scene.welded_edge[scene.corner_edge]
+    order = np.argsort(cw, kind="stable")
+    sw = cw[order]
+    for X in (seg.p0, seg.p1):
+        d = X - o[f]
+        q = np.stack([U.rowdot(d, ax[f]), U.rowdot(d, ay[f])], axis=1)
+        k = scene.face_sizes[f]
+        rep = np.repeat(np.arange(len(f)), k)
+        c = scene.face_offsets[f].repeat(k) + U.ragged_arange(k)
+        a = c2d[c]
+        b = c2d[scene.corner_next[c]]
+        ab = b - a
+        t = np.clip(U.rowdot(q[rep] - a, ab) / np.maximum(U.rowdot(ab, ab), 1e-300), 0, 1)
+        dist = np.linalg.norm(q[rep] - (a + ab * t[:, None]), axis=1)
+        near = dist < R[rep]
+        rs, cs = rep[near], c[near]
+        we = scene.welded_edge[scene.corner_edge[cs]]
+        okw = we >= 0
+        rs, we = rs[okw], we[okw]
+        # faces on those welded edges
+        lo = np.searchsorted(sw, we, side="left")
+        hi = np.searchsorted(sw, we, side="right")
+        cnt = hi - lo
+        r2 = np.repeat(rs, cnt)
+        g = scene.corner_face[order[np.repeat(lo, cnt) + U.ragged_arange(cnt)]]
+        keep = (g != f[r2]) & ~scene.degenerate_face[g]
+        new_f.append(g[keep])
+        new_a.append(P0[r2[keep]])
+        new_b.append(P1[r2[keep]])
+    nf = np.concatenate(new_f)
+    if nf.size == 0:
+        return seg
+    pa, pb = np.concatenate(new_a), np.concatenate(new_b)
+    Y0, ok0 = _project_to_face(scene, light, pa, nf)
+    Y1, ok1 = _project_to_face(scene, light, pb, nf)
+    ok = ok0 & ok1 & (np.linalg.norm(Y1 - Y0, axis=1) > 0.5 * eps)
+    return Segments(
+        np.concatenate([seg.face, nf[ok]]),
+        np.concatenate([seg.p0, Y0[ok]]),
+        np.concatenate([seg.p1, Y1[ok]]),
+    )
 
 
 def _free_offset(light, M, u, occ, delta):

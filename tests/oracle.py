@@ -86,21 +86,29 @@ class Blockers:
             Q = np.stack([(P - o) @ x, (P - o) @ y], axis=1)
             self.polys.append((o, n, x, y, Q))
 
-    def shadowed(self, S, D, tmax, tmin, margin):
+    def shadowed(self, S, D, tmax, tmin, margin, planes=None):
         """For points S and unit directions D toward the light: 1 blocked, 0 free, -1 ambiguous
-        (the ray passes within margin of a polygon's edge or lies in its plane)."""
+        (the ray passes within margin of a polygon's edge or lies in its plane). ``planes``
+        (normals, offsets) of the faces the points lie on: polygons in that same plane never
+        block (a face does not shadow itself, nor coplanar faces)."""
         m = len(S)
         blocked = np.zeros(m, bool)
         amb = np.zeros(m, bool)
         for o, n, x, y, Q in self.polys:
+            if planes is not None:
+                pn, _ = planes
+                # the blocker's plane is the sample's own face plane, through the sample point
+                own = (np.abs(pn @ n) > 1 - 1e-6) & (np.abs((S - o) @ n) < margin)
+            else:
+                own = np.zeros(m, bool)
             den = D @ n
             num = (o - S) @ n
             with np.errstate(divide="ignore", invalid="ignore"):
                 t = num / den
             par = np.abs(den) < 1e-12
-            cand = ~par & (t > tmin) & (t < tmax)
+            cand = ~par & (t > tmin) & (t < tmax) & ~own
             # rays lying in the polygon's plane are ambiguous if they could touch it
-            inplane = par & (np.abs(num) < margin)
+            inplane = par & (np.abs(num) < margin) & ~own
             if not cand.any() and not inplane.any():
                 continue
             idx = np.flatnonzero(cand)
@@ -168,7 +176,15 @@ def check_shadows(scene_V, offsets, corners, res, light, n_per_face=6, margin=No
         D = D / dist[:, None]
         # surfaces within a few eps of the lamp itself do not block it (documented convention)
         tmax = dist - 3 * eps
-    sh = B.shadowed(S, D, tmax, 2 * eps, margin)
+    # the plane of each sample's output face
+    pl_n = np.zeros((len(outp), 3))
+    pl_d = np.zeros(len(outp))
+    for i, P in enumerate(outp):
+        fr = _frame(P)
+        if fr is not None:
+            pl_n[i] = fr[0]
+            pl_d[i] = P.mean(0) @ fr[0]
+    sh = B.shadowed(S, D, tmax, 2 * eps, margin, planes=(pl_n[F], pl_d[F]))
     ok = sh >= 0
     expect_lit = sh == 0
     got = res.lit[F]

@@ -211,3 +211,17 @@ def test_corner_weights_interpolate_linear_attributes_exactly():
     assert (src_of_corner[w.corners] == np.repeat(out_face, np.diff(w.offsets))).all()
     # boundary edges separate lit from shadowed output faces
     assert len(res.boundary_edges) > 0
+
+
+def test_extruded_text_from_blender_grazing_receivers():
+    """Blender's extruded text (every face duplicated), with receivers seen at grazing angles:
+    nodes merged within eps must not leave gaps in the boundaries."""
+    import os
+
+    z = np.load(os.path.join(os.path.dirname(__file__), "data", "text_scene.npz"))
+    sc = Scene(z["V"], z["off"], z["cv"])
+    res = compute_shadows(sc, Sun(tuple(z["sun"])))
+    assert not check_partition(sc, res)
+    n, bad, _ = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, res, ("sun", z["sun"]),
+                              n_per_face=4, margin=2e-3)
+    assert n > 1000 and bad == 0

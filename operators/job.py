@@ -1,0 +1,207 @@
+"""The job shared by the operator, the CLI command and the headless script: read the scene, run
+robust_skeleton once for all objects, write the results. Nothing is changed before the core has
+succeeded, so an error leaves the scene as it was."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import bpy
+import numpy as np
+
+from ..robust_skeleton import PointLight, Scene, Sun, compute_shadows
+from .adapter import JobError, check_items, concat, read_scene, write_results
+
+COLLECTION = "Exact Shadows"
+
+
+@dataclass
+class Options:
+    light: str = ""
+    eps: float = 0.0
+    targets: str = "VISIBLE"
+    output: str = "NEW"
+    lit_attribute: str = "shadow_lit"
+    facing_attribute: str = "shadow_facing"
+    boundary_attribute: str = "shadow_boundary"
+    show_skeleton: bool = False
+
+
+@dataclass
+class Summary:
+    light: str
+    faces_in: int
+    faces_out: int
+    objects: int
+    lit_area: float
+    total_area: float
+    seconds: float
+    lit_attribute: str
+    stats: dict
+
+    def text(self) -> str:
+        pct = 100.0 * self.lit_area / self.total_area if self.total_area > 0 else 0.0
+        return (
+            f"Exact shadows from '{self.light}': {self.objects} objects, {self.faces_in} faces in, "
+            f"{self.faces_out} faces out, lit {pct:.1f} % ({self.lit_area:.3f} m2 of "
+            f"{self.total_area:.3f} m2), {self.seconds:.2f} s; attribute '{self.lit_attribute}'"
+        )
+
+
+def find_light(context, name: str):
+    """The light object: by name, else the active object if it is a light, else the only one."""
+    scene = context.scene
+    if name:
+        ob = scene.objects.get(name)
+        if ob is None:
+            raise JobError(f"No object named '{name}' in scene '{scene.name}'")
+        if ob.type != "LIGHT":
+            raise JobError(f"Object '{name}' is a {ob.type.lower()}, not a light")
+    else:
+        ob = context.view_layer.objects.active
+        if ob is None or ob.type != "LIGHT":
+            lights = [o for o in scene.objects if o.type == "LIGHT"]
+            usable = [o for o in lights if o.data.type in {"SUN", "POINT"}]
+            if len(usable) == 1 or (len(lights) == 1):
+                ob = (usable or lights)[0]
+            elif not lights:
+                raise JobError("No light: add a sun or a point lamp, or name one")
+            else:
+                names = ", ".join(sorted(o.name for o in (usable or lights)))
+                raise JobError(f"Several lights ({names}): make one active or name it")
+    kind = ob.data.type
+    if kind in {"SPOT", "AREA"}:
+        raise JobError(
+            f"Light '{ob.name}' is a{'n' if kind == 'AREA' else ''} {kind.lower()} lamp: only suns and "
+            "point lamps are supported (spot and area lamps are not supported yet)"
+        )
+    M = np.array(ob.matrix_world, dtype=np.float64)
+    if kind == "SUN":
+        d = -M[:3, 2]
+        return ob, Sun(tuple(d / np.linalg.norm(d)))
+    return ob, PointLight(tuple(M[:3, 3]))
+
+
+def _unique_name(existing, base: str, light_name: str) -> str:
+    if base not in existing:
+        return base
+    name = f"{base}_{light_name}"
+    i = 1
+    while name in existing:
+        name = f"{base}_{light_name}.{i:03d}"
+        i += 1
+    return name
+
+
+def run_job(context, opts: Options, progress=print) -> Summary:
+    """Compute exact shadows for the scene in ``context`` and write the results."""
+    t0 = time.perf_counter()
+    light_ob, light = find_light(context, opts.light)
+    if opts.eps < 0:
+        raise JobError(f"eps must be positive or 0 (automatic), got {opts.eps}")
+    if opts.targets not in {"VISIBLE", "SELECTED", "ALL"} or opts.output not in {"NEW", "REPLACE"}:
+        raise JobError(f"unknown targets '{opts.targets}' or output '{opts.output}'")
+    progress(f"light '{light_ob.name}': {light}")
+    items = read_scene(context, opts.targets, progress)
+    check_items(items)
+    if opts.output == "REPLACE":
+        bad = [it.source.name for it in items if it.target and it.source.type != "MESH"]
+        if bad:
+            raise JobError(
+                f"REPLACE works on mesh objects only; '{bad[0]}' is not a mesh (use output NEW)"
+            )
+    used, V, off, cv, vo, fo, co = concat(items)
+    try:
+        scene = Scene(V, off, cv)
+        progress(f"computing: {scene.n_faces} faces")
+        res = compute_shadows(scene, light, eps=opts.eps if opts.eps > 0 else None)
+    except ValueError as e:
+        raise JobError(_locate(str(e), used, vo, fo)) from e
+    progress(
+        f"skeleton: {res.stats['silhouette_edges']} silhouette edges, {res.stats['nodes']} nodes, "
+        f"{res.stats['arcs']} arcs; {res.n_faces} faces out"
+    )
+    # attribute names: a second run keeps the first run's attributes (two lights, two names)
+    existing = set()
+    for it in used:
+        existing |= set(it.attrs)
+    names = dict(
+        lit_name=_unique_name(existing, opts.lit_attribute, light_ob.name),
+        facing_name=_unique_name(existing, opts.facing_attribute, light_ob.name),
+        boundary_name=_unique_name(existing, opts.boundary_attribute, light_ob.name),
+        scene_corner_verts=cv,
+    )
+    meshes = write_results(res, used, vo, fo, co, names)
+    coll = None
+    if opts.output == "NEW":
+        coll = bpy.data.collections.get(COLLECTION)
+        if coll is None:
+            coll = bpy.data.collections.new(COLLECTION)
+        if coll.name not in context.scene.collection.children:
+            context.scene.collection.children.link(coll)
+    for src, me, _ in meshes:
+        if opts.output == "NEW":
+            ob = bpy.data.objects.new(me.name, me)
+            ob.matrix_world = src.matrix_world.copy()
+            coll.objects.link(ob)
+            ob["exact_shadows_source"] = src.name
+            src.hide_set(True)
+            src.hide_render = True
+        else:
+            old = src.data
+            src.modifiers.clear()  # baked into the new geometry
+            src.data = me
+            name = old.name
+            old.name = f"{name}.before_shadows"  # kept (and restored by undo)
+            me.name = name
+    if opts.show_skeleton:
+        _skeleton_object(context, res, light_ob, coll)
+    A = res.face_areas()
+    tgt_faces = np.zeros(res.n_faces, bool)
+    for k, it in enumerate(used):
+        if it.target:
+            tgt_faces |= (res.source_face >= fo[k]) & (res.source_face < fo[k + 1])
+    summary = Summary(
+        light_ob.name, int(fo[-1]), int(tgt_faces.sum()), len(meshes),
+        float(A[tgt_faces & res.lit].sum()), float(A[tgt_faces].sum()),
+        time.perf_counter() - t0, names["lit_name"], res.stats,
+    )
+    progress(summary.text())
+    return summary
+
+
+def _locate(msg: str, used, vo, fo) -> str:
+    """Turn a core error about scene vertex / face i into one about an object."""
+    import re
+
+    m = re.match(r"(vertex|face) (\d+)(.*)", msg)
+    if not m:
+        return msg
+    kind, i, rest = m.group(1), int(m.group(2)), m.group(3)
+    tab = vo if kind == "vertex" else fo
+    k = int(np.searchsorted(tab, i, side="right") - 1)
+    return f"Object '{used[k].source.name}': {kind} {i - tab[k]}{rest}"
+
+
+def _skeleton_object(context, res, light_ob, coll):
+    """The skeleton's nodes and arcs as a wire object: arcs along silhouettes, and their cuts by
+    the end blockers (the shadow boundaries)."""
+    sk = res.skeleton
+    P = sk.node_point
+    ep = sk.arc_end_points
+    has = np.isfinite(ep).all(axis=(1, 2)) if ep is not None and len(ep) else np.zeros(0, bool)
+    V = np.concatenate([P, ep[has].reshape(-1, 3)]) if has.any() else P
+    E1 = sk.arc_nodes if sk.arc_nodes is not None else np.zeros((0, 2), int)
+    E2 = len(P) + np.arange(2 * int(has.sum())).reshape(-1, 2)
+    E = np.concatenate([E1, E2]).astype(np.int32)
+    me = bpy.data.meshes.new(f"{light_ob.name}_skeleton")
+    me.vertices.add(len(V))
+    me.vertices.foreach_set("co", V.astype(np.float32).ravel())
+    me.edges.add(len(E))
+    me.edges.foreach_set("vertices", E.ravel())
+    me.update()
+    ob = bpy.data.objects.new(me.name, me)
+    ob.display_type = "WIRE"
+    (coll or context.scene.collection).objects.link(ob)
+    return ob

@@ -1,0 +1,291 @@
+"""The Blender extension, with the bpy 5.0.1 wheel: installed from a zip built by Blender's own
+extension builder, run on scenes built here, checked against the independent oracle."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="es_user_"))
+bpy = pytest.importorskip("bpy")
+
+from .oracle import check_shadows  # noqa: E402
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+@pytest.fixture(scope="module")
+def ext():
+    """Build the zip with blender_ext.py and install it the way a user does."""
+    out = tempfile.mkdtemp(prefix="es_dist_")
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "build_extension.py"), "--out", out],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    zips = [f for f in os.listdir(out) if f.endswith(".zip")]
+    assert len(zips) == 1
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    res = bpy.ops.extensions.package_install_files(
+        filepath=os.path.join(out, zips[0]), repo="user_default", enable_on_install=True
+    )
+    assert res == {"FINISHED"}
+    assert hasattr(bpy.ops.exact_shadows, "compute")
+    mod = sys.modules["bl_ext.user_default.exact_shadows"]
+    return mod
+
+
+def fresh():
+    """An empty scene; preferences (and so the installed extension) stay."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    assert hasattr(bpy.ops.exact_shadows, "compute")
+
+
+def world_polys(objs):
+    """Evaluated geometry of objects (and their instances) in world space, as oracle input."""
+    dg = bpy.context.evaluated_depsgraph_get()
+    Vs, offs, cvs = [], [0], []
+    nv = 0
+    names = {o.name for o in objs}
+    # a text object also appears as a mesh instance of itself; take the instance only
+    doubled = {i.parent.original.name for i in dg.object_instances if i.is_instance and i.parent}
+    for inst in dg.object_instances:
+        src = inst.parent.original if inst.is_instance and inst.parent else inst.object.original
+        if src.name not in names or inst.object.type not in {"MESH", "FONT", "CURVE"}:
+            continue
+        if not inst.is_instance and inst.object.type != "MESH" and src.name in doubled:
+            continue
+        me = inst.object.to_mesh()
+        M = np.array(inst.matrix_world)
+        co = np.array([M[:3, :3] @ v.co + M[:3, 3] for v in me.vertices])
+        for p in me.polygons:
+            cvs.extend([nv + i for i in p.vertices])
+            offs.append(len(cvs))
+        Vs.append(co)
+        nv += len(co)
+        inst.object.to_mesh_clear()
+    return np.concatenate(Vs), np.array(offs), np.array(cvs)
+
+
+def output_arrays(objs, attr="shadow_lit"):
+    Vs, offs, cvs, lit = [], [0], [], []
+    nv = 0
+    for ob in objs:
+        me = ob.data
+        M = np.array(ob.matrix_world)
+        co = np.array([v.co for v in me.vertices]) @ M[:3, :3].T + M[:3, 3]
+        a = me.attributes[attr]
+        vals = np.zeros(len(me.polygons), bool)
+        a.data.foreach_get("value", vals)
+        for p in me.polygons:
+            cvs.extend([nv + i for i in p.vertices])
+            offs.append(len(cvs))
+        lit.append(vals)
+        Vs.append(co)
+        nv += len(co)
+    return SimpleNamespace(vertices=np.concatenate(Vs), face_offsets=np.array(offs),
+                           corner_verts=np.array(cvs), lit=np.concatenate(lit), eps=1e-4)
+
+
+def build_scene():
+    """Ground with planar UVs, a colour attribute and two materials; a bevelled cube parented to
+    a turned empty; a collection instance; a text object; a hidden box; a sun and a point lamp."""
+    fresh()
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=6, y_subdivisions=6, size=12)
+    ground = bpy.context.active_object
+    ground.name = "Ground"
+    me = ground.data
+    co = np.array([v.co for v in me.vertices])
+    uv = me.uv_layers[0] if me.uv_layers else me.uv_layers.new(name="UVMap")
+    loops_v = np.array([lp.vertex_index for lp in me.loops])
+    uvv = co[loops_v][:, :2] * [0.05, 0.1] + [0.5, 0.25]  # planar projection
+    uv.data.foreach_set("uv", uvv.astype(np.float32).ravel())
+    col = me.color_attributes.new("tint", "FLOAT_COLOR", "POINT")
+    c = np.c_[(co[:, :2] + 6) / 12, np.zeros(len(co)), np.ones(len(co))]
+    col.data.foreach_set("color", c.astype(np.float32).ravel())
+    m0 = bpy.data.materials.new("Grass")
+    m1 = bpy.data.materials.new("Stone")
+    me.materials.append(m0)
+    me.materials.append(m1)
+    cx = np.array([p.center.x for p in me.polygons])
+    me.polygons.foreach_set("material_index", (cx > 0).astype(np.int32))
+    bpy.ops.object.empty_add(location=(1, 0.5, 0), rotation=(0, 0, 0.4))
+    pivot = bpy.context.active_object
+    bpy.ops.mesh.primitive_cube_add(size=1.5, location=(0, 0, 2.0))
+    cube = bpy.context.active_object
+    cube.name = "Cube"
+    cube.modifiers.new("Bevel", "BEVEL").width = 0.1
+    cube.parent = pivot
+    coll = bpy.data.collections.new("Props")
+    bpy.context.scene.collection.children.link(coll)
+    bpy.ops.mesh.primitive_cone_add(radius1=0.5, depth=1.5, location=(0, 0, 0.75))
+    cone = bpy.context.active_object
+    for c_ in cone.users_collection:
+        c_.objects.unlink(cone)
+    coll.objects.link(cone)
+    coll.hide_render = False
+    bpy.context.view_layer.layer_collection.children["Props"].exclude = True
+    bpy.ops.object.collection_instance_add(collection="Props", location=(-3, 3, 0))
+    inst = bpy.context.active_object
+    inst.name = "ConeInstance"
+    bpy.ops.object.text_add(location=(2, -4, 0.5), rotation=(1.2, 0, 0))
+    txt = bpy.context.active_object
+    txt.name = "Label"
+    txt.data.extrude = 0.05
+    bpy.ops.mesh.primitive_cube_add(size=3, location=(-3, -3, 3))
+    hidden = bpy.context.active_object
+    hidden.name = "HiddenBox"
+    hidden.hide_set(True)
+    bpy.ops.object.light_add(type="SUN", rotation=(0.6, 0.25, 0.3))
+    sun = bpy.context.active_object
+    sun.name = "Sun"
+    bpy.ops.object.light_add(type="POINT", location=(2.5, 1.5, 5))
+    bpy.context.active_object.name = "Lamp"
+    return dict(ground=ground, cube=cube, inst=inst, txt=txt, hidden=hidden, sun=sun)
+
+
+def sun_dir():
+    M = np.array(bpy.data.objects["Sun"].matrix_world)
+    d = -M[:3, 2]
+    return d / np.linalg.norm(d)
+
+
+def test_compute_new_objects_oracle_uvs_materials(ext):
+    s = build_scene()
+    sources = [s["ground"], s["cube"], s["inst"], s["txt"]]
+    V, off, cv = world_polys(sources)
+    assert bpy.ops.exact_shadows.compute(light="Sun") == {"FINISHED"}
+    coll = bpy.data.collections["Exact Shadows"]
+    outs = {o["exact_shadows_source"]: o for o in coll.objects}
+    assert set(outs) == {"Ground", "Cube", "ConeInstance", "Label"}
+    assert "HiddenBox" not in outs
+    for src in sources:
+        assert src.hide_get() and src.hide_render  # hidden, not deleted
+        assert src.name in bpy.data.objects
+    # lit flags against the independent oracle, in world space
+    res = output_arrays(list(outs.values()))
+    n, bad, _ = check_shadows(V, off, cv, res, ("sun", sun_dir()), n_per_face=4, margin=2e-3)
+    assert n > 100 and bad == 0, (n, bad)
+    g = outs["Ground"].data
+    assert len(g.polygons) > 36  # split
+    # planar-projected UVs at every corner, new ones included, match the positions
+    co = np.array([v.co for v in g.vertices])
+    lv = np.array([lp.vertex_index for lp in g.loops])
+    uv = np.zeros(2 * len(g.loops), np.float32)
+    g.attributes["UVMap"].data.foreach_get("vector", uv)
+    assert np.allclose(uv.reshape(-1, 2), co[lv][:, :2] * [0.05, 0.1] + [0.5, 0.25], atol=1e-5)
+    # colour attribute interpolated at points
+    colv = np.zeros(4 * len(g.vertices), np.float32)
+    g.attributes["tint"].data.foreach_get("color", colv)
+    assert np.allclose(colv.reshape(-1, 4)[:, :2], (co[:, :2] + 6) / 12, atol=1e-5)
+    # materials per face: Grass where x < 0, Stone where x > 0
+    assert [m.name for m in g.materials] == ["Grass", "Stone"]
+    mi = np.zeros(len(g.polygons), np.int32)
+    g.polygons.foreach_get("material_index", mi)
+    cx = np.array([p.center.x for p in g.polygons])
+    assert (mi[cx < -1e-6] == 0).all() and (mi[cx > 1e-6] == 1).all()
+    # transform kept: result in the source's object space
+    assert np.allclose(np.array(outs["Cube"].matrix_world), np.array(s["cube"].matrix_world))
+    # boundary edges exist where lit changes
+    be = np.zeros(len(g.edges), bool)
+    g.attributes["shadow_boundary"].data.foreach_get("value", be)
+    assert be.any()
+
+
+def test_operator_declares_undo_and_second_lamp_keeps_attributes(ext):
+    build_scene()
+    rna = bpy.ops.exact_shadows.compute.get_rna_type()
+    assert rna.identifier == "EXACT_SHADOWS_OT_compute"
+    from bl_ext.user_default.exact_shadows.operators.compute import EXACT_SHADOWS_OT_compute as Op
+
+    assert {"REGISTER", "UNDO"} <= Op.bl_options
+    assert bpy.ops.exact_shadows.compute(light="Sun") == {"FINISHED"}
+    first = {o.name for o in bpy.data.collections["Exact Shadows"].objects}
+    # run again on the results, for the lamp
+    V, off, cv = world_polys([bpy.data.objects[n] for n in first])
+    assert bpy.ops.exact_shadows.compute(light="Lamp") == {"FINISHED"}
+    new = [o for o in bpy.data.collections["Exact Shadows"].objects if o.name not in first]
+    assert new
+    for o in new:
+        names = set(o.data.attributes.keys())
+        assert {"shadow_lit", "shadow_lit_Lamp", "shadow_facing_Lamp"} <= names
+    lamp = np.array(bpy.data.objects["Lamp"].matrix_world)[:3, 3]
+    res = output_arrays(new, attr="shadow_lit_Lamp")
+    n, bad, _ = check_shadows(V, off, cv, res, ("point", lamp), n_per_face=3, margin=2e-3)
+    assert n > 100 and bad == 0, (n, bad)
+
+
+def test_replace_mode(ext):
+    s = build_scene()
+    n_before = len(bpy.data.objects)
+    old_mesh = s["ground"].data.name
+    bpy.ops.object.select_all(action="DESELECT")
+    with pytest.raises(RuntimeError, match="No mesh targets"):
+        bpy.ops.exact_shadows.compute(light="Sun", output="REPLACE", targets="SELECTED")
+    assert len(bpy.data.objects) == n_before and bpy.data.objects["Ground"].data.name == old_mesh
+    bpy.ops.object.select_all(action="DESELECT")
+    s["ground"].select_set(True)
+    s["cube"].select_set(True)
+    assert bpy.ops.exact_shadows.compute(light="Sun", output="REPLACE", targets="SELECTED") == {"FINISHED"}
+    assert len(bpy.data.objects) == n_before
+    assert len(s["ground"].data.polygons) > 36 and "shadow_lit" in s["ground"].data.attributes
+    assert s["ground"].data.name == old_mesh and not s["cube"].modifiers
+    assert not s["ground"].hide_get()
+
+
+def _names():
+    return sorted(o.name for o in bpy.data.objects)
+
+
+@pytest.mark.parametrize("case", ["no_light", "spot", "area", "no_targets", "nan", "empty"])
+def test_error_paths_leave_scene_unchanged(ext, case):
+    fresh()
+    if case != "no_targets":
+        bpy.ops.mesh.primitive_plane_add(size=4)
+    if case == "nan":
+        me = bpy.data.meshes.new("Bad")
+        me.from_pydata([(0, 0, 1), (1, 0, 1), (float("nan"), 1, 1)], [], [(0, 1, 2)])
+        bpy.context.scene.collection.objects.link(bpy.data.objects.new("BadObj", me))
+    if case == "empty":
+        me = bpy.data.meshes.new("Empty")
+        me.from_pydata([(0, 0, 1), (1, 0, 1)], [(0, 1)], [])
+        bpy.context.scene.collection.objects.link(bpy.data.objects.new("EmptyMesh", me))
+    kind = {"spot": "SPOT", "area": "AREA"}.get(case, "SUN")
+    if case != "no_light":
+        bpy.ops.object.light_add(type=kind)
+    before = _names()
+    want = {"no_light": "No light", "spot": "spot lamp", "area": "area lamp", "no_targets": "No mesh targets",
+            "nan": "Object 'BadObj': vertex 2", "empty": "Object 'EmptyMesh' has an empty mesh"}[case]
+    # a cancelled operator with an error report: bpy raises it with the report's text
+    with pytest.raises(RuntimeError) as info:
+        bpy.ops.exact_shadows.compute()
+    assert want in str(info.value) and "Traceback" not in str(info.value)
+    assert _names() == before and "Exact Shadows" not in bpy.data.collections
+
+
+def test_cli_command_and_script(ext, tmp_path):
+    build_scene()
+    blend = str(tmp_path / "scene.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=blend, copy=True)
+    cli = sys.modules["bl_ext.user_default.exact_shadows.operators.cli"]
+    assert ext._cli_handle is not None  # registered with bpy.utils.register_cli_command
+    out = str(tmp_path / "out_cli.blend")
+    assert cli.execute(["--light", "Sun", "--output", out, "--targets", "VISIBLE"]) == 0
+    assert os.path.exists(out)
+    assert cli.execute(["--light", "Nope", "--output", out]) == 1
+    # the bpy-wheel script, in its own process
+    out2 = str(tmp_path / "out_script.blend")
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "exact_shadows_job.py"), blend,
+                        "--light", "Sun", "--output", out2, "--eps", "0"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    assert "[exact_shadows]" in r.stdout and os.path.exists(out2)
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "exact_shadows_job.py"), blend,
+                        "--light", "Lamp", "--output", out2, "--eps", "-1"], capture_output=True, text=True)
+    assert r.returncode == 1 and "eps" in r.stderr
+    bpy.ops.wm.open_mainfile(filepath=out2)
+    assert "Exact Shadows" in bpy.data.collections
+    assert any("shadow_lit" in o.data.attributes for o in bpy.data.collections["Exact Shadows"].objects)

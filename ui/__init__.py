@@ -1,0 +1,65 @@
+"""N-panel (View3D > Sidebar > Exact Shadows) and the scene settings it edits."""
+
+from __future__ import annotations
+
+import bpy
+
+
+def _is_light(self, ob):
+    return ob.type == "LIGHT" and ob.data.type in {"SUN", "POINT"}
+
+
+class ExactShadowsSettings(bpy.types.PropertyGroup):
+    light: bpy.props.PointerProperty(name="Light", type=bpy.types.Object, poll=_is_light)
+    eps: bpy.props.FloatProperty(name="Epsilon", min=0.0, default=0.0, precision=6, unit="LENGTH",
+                                 description="Robustness length; 0 = automatic (1e-5 x scene size)")
+    targets: bpy.props.EnumProperty(
+        name="Targets",
+        items=[("VISIBLE", "Visible", ""), ("SELECTED", "Selected", ""), ("ALL", "All", "")],
+    )
+    output: bpy.props.EnumProperty(
+        name="Output", items=[("NEW", "New objects", ""), ("REPLACE", "Replace", "")]
+    )
+    last_summary: bpy.props.StringProperty()
+    last_faces_in: bpy.props.IntProperty()
+    last_faces_out: bpy.props.IntProperty()
+    last_lit_area: bpy.props.FloatProperty()
+    last_total_area: bpy.props.FloatProperty()
+    last_seconds: bpy.props.FloatProperty()
+
+
+class EXACT_SHADOWS_PT_panel(bpy.types.Panel):
+    bl_label = "Exact Shadows"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Exact Shadows"
+
+    def draw(self, context):
+        st = context.scene.exact_shadows
+        col = self.layout.column()
+        col.prop(st, "light")
+        col.prop(st, "eps")
+        col.prop(st, "targets")
+        col.prop(st, "output")
+        op = col.operator("exact_shadows.compute", icon="LIGHT_SUN")
+        op.light = st.light.name if st.light else ""
+        op.eps = st.eps
+        op.targets = st.targets
+        op.output = st.output
+        if st.last_faces_in:
+            box = col.box()
+            box.label(text=f"Faces: {st.last_faces_in} in, {st.last_faces_out} out")
+            pct = 100 * st.last_lit_area / st.last_total_area if st.last_total_area else 0
+            box.label(text=f"Lit: {pct:.1f} % ({st.last_lit_area:.2f} m²)")
+            box.label(text=f"Time: {st.last_seconds:.2f} s")
+
+
+classes = (ExactShadowsSettings, EXACT_SHADOWS_PT_panel)
+
+
+def register_properties():
+    bpy.types.Scene.exact_shadows = bpy.props.PointerProperty(type=ExactShadowsSettings)
+
+
+def unregister_properties():
+    del bpy.types.Scene.exact_shadows
