@@ -289,3 +289,117 @@ def test_cli_command_and_script(ext, tmp_path):
     bpy.ops.wm.open_mainfile(filepath=out2)
     assert "Exact Shadows" in bpy.data.collections
     assert any("shadow_lit" in o.data.attributes for o in bpy.data.collections["Exact Shadows"].objects)
+
+
+def _render(path, res=48):
+    sc = bpy.context.scene
+    sc.render.engine = "CYCLES"
+    sc.cycles.device = "CPU"
+    sc.cycles.samples = 4
+    sc.render.resolution_x = sc.render.resolution_y = res
+    sc.render.resolution_percentage = 100
+    sc.render.filepath = path
+    sc.render.image_settings.file_format = "PNG"
+    bpy.ops.render.render(write_still=True)
+    img = bpy.data.images.load(path)
+    px = np.array(img.pixels[:]).reshape(res, res, -1)
+    bpy.data.images.remove(img)
+    return px
+
+
+def _mask_scene():
+    """A ground half in the shadow of a wall, seen from above by an orthographic camera."""
+    fresh()
+    bpy.ops.mesh.primitive_plane_add(size=4)
+    ground = bpy.context.active_object
+    m = bpy.data.materials.new("White")
+    m.use_nodes = True
+    ground.data.materials.append(m)
+    bpy.ops.mesh.primitive_cube_add(size=1, location=(0, 0, 3), scale=(3, 3, 0.05))  # roof over x<0
+    bpy.context.active_object.location.x = -1.5
+    bpy.ops.object.light_add(type="SUN", rotation=(0, 0, 0))
+    bpy.context.active_object.name = "Sun"
+    bpy.ops.object.camera_add(location=(0, 0, 10))
+    cam = bpy.context.active_object
+    cam.data.type = "ORTHO"
+    cam.data.ortho_scale = 4
+    bpy.context.scene.camera = cam
+    return ground
+
+
+def test_mask_node_group_render_and_removal(ext, tmp_path):
+    _mask_scene()
+    assert bpy.ops.exact_shadows.compute(light="Sun") == {"FINISHED"}
+    res = bpy.data.objects["Plane_shadows"]
+    roof = bpy.data.objects["Cube_shadows"]
+    roof.hide_render = True  # only the mask may darken the ground in the render
+    bpy.data.objects["Sun"].hide_render = True
+    world = bpy.data.worlds.new("W")
+    world.use_nodes = True
+    world.node_tree.nodes["Background"].inputs["Strength"].default_value = 1.0
+    bpy.context.scene.world = world
+    plain = _render(str(tmp_path / "plain.png"))
+    assert bpy.ops.exact_shadows.add_mask() == {"FINISHED"}
+    mat = res.data.materials[0]
+    node = mat.node_tree.nodes["Exact Shadow Mask"]
+    assert node.node_tree.name == "Exact Shadow Mask"
+    attr = [n for n in node.node_tree.nodes if n.type == "ATTRIBUTE"][0]
+    assert attr.attribute_name == "shadow_lit"
+    masked = _render(str(tmp_path / "masked.png"))
+    # image x goes with world x: the shadowed half (x < 0) is darker with the mask, the lit half not
+    h = plain.shape[1] // 2
+    lum = lambda p: p[..., :3].mean()  # noqa: E731
+    assert lum(masked[:, : h - 3]) < 0.6 * lum(plain[:, : h - 3])
+    assert abs(lum(masked[:, h + 3 :]) - lum(plain[:, h + 3 :])) < 0.05 * lum(plain[:, h + 3 :])
+    # removable: the tree goes back to the user's
+    assert bpy.ops.exact_shadows.add_mask(remove=True) == {"FINISHED"}
+    assert "Exact Shadow Mask" not in mat.node_tree.nodes
+    back = _render(str(tmp_path / "back.png"))
+    assert abs(lum(back) - lum(plain)) < 0.05 * lum(plain)
+
+
+def test_bake_mask_to_corner_colours(ext):
+    _mask_scene()
+    assert bpy.ops.exact_shadows.compute(light="Sun") == {"FINISHED"}
+    assert bpy.ops.exact_shadows.bake_colors() == {"FINISHED"}
+    me = bpy.data.objects["Plane_shadows"].data
+    ca = me.color_attributes["shadow_mask"]
+    assert ca.domain == "CORNER" and ca.data_type == "BYTE_COLOR"
+    col = np.zeros(4 * len(me.loops), np.float32)
+    ca.data.foreach_get("color", col)
+    col = col.reshape(-1, 4)
+    lit = np.zeros(len(me.polygons), bool)
+    me.attributes["shadow_lit"].data.foreach_get("value", lit)
+    lt = np.array([p.loop_total for p in me.polygons])
+    cl = np.repeat(lit, lt)
+    assert lit.any() and (~lit).any()
+    assert np.allclose(col[cl, :3], 1.0, atol=0.01) and (col[~cl, :3] < 0.5).all()
+
+
+def test_zz_linux_zip_with_wheels_installs_and_runs(ext, tmp_path):
+    """The packaged linux-x64 zip (wheels bundled by `make extension`) installs into bpy, enables,
+    and its installed copy computes shadows. Runs last: it replaces the installed extension."""
+    out = str(tmp_path / "dist")
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "build_extension.py"), "--wheels",
+                        "--platforms", "linux-x64", "--out", out], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    zips = [f for f in os.listdir(out) if f.endswith(".zip")]
+    assert zips == ["exact_shadows-0.1.0-linux_x64.zip"], zips
+    import zipfile
+
+    names = zipfile.ZipFile(os.path.join(out, zips[0])).namelist()
+    assert any(n.startswith("wheels/embreex-") for n in names)
+    assert any(n.startswith("wheels/manifold3d-") for n in names)
+    assert not any("numpy" in n for n in names)
+    res = bpy.ops.extensions.package_install_files(
+        filepath=os.path.join(out, zips[0]), repo="user_default", enable_on_install=True
+    )
+    assert res == {"FINISHED"}
+    mod = sys.modules["bl_ext.user_default.exact_shadows"]
+    assert os.environ["BLENDER_USER_RESOURCES"] in mod.__file__
+    site = os.path.join(os.environ["BLENDER_USER_RESOURCES"], "extensions", ".local")
+    found = [d for d, _, fs in os.walk(site) if "embreex" in os.path.basename(d)]
+    assert found, f"the bundled wheels were not installed under {site}"
+    _mask_scene()
+    assert bpy.ops.exact_shadows.compute(light="Sun") == {"FINISHED"}
+    assert "Plane_shadows" in bpy.data.objects

@@ -46,6 +46,9 @@ class EXACT_SHADOWS_PT_panel(bpy.types.Panel):
         op.eps = st.eps
         op.targets = st.targets
         op.output = st.output
+        row = col.row(align=True)
+        row.operator("exact_shadows.add_mask", text="Mask in materials", icon="NODE_MATERIAL")
+        row.operator("exact_shadows.bake_colors", text="Bake to colours", icon="COLOR")
         if st.last_faces_in:
             box = col.box()
             box.label(text=f"Faces: {st.last_faces_in} in, {st.last_faces_out} out")
