@@ -18,9 +18,9 @@ test: $(STAMP)
 	$(VPY) -m ruff check robust_skeleton operators ui scripts tests bench __init__.py
 	$(VPY) -m pytest
 
-## demo: the main job on the built-in demo scene (writes out/demo.obj and prints the summary)
+## demo: the main job, headless, on the built-in demo scene: out/demo.blend, out/demo.png, summary
 demo: $(STAMP)
-	$(VPY) -m robust_skeleton.demo --out out
+	$(VPY) scripts/demo.py --out out
 
 ## bench: benchmark table (needs ../shared/meshes for the bunny field)
 bench: $(STAMP)

@@ -100,6 +100,8 @@ def compute_shadows(scene: Scene, light: Sun | PointLight, eps: float | None = N
     tracemalloc_was = tracemalloc.is_tracing()
     t_all = time.perf_counter()
     with timer("setup"):
+        user_scene = scene
+        scene, back_map = _planarize(scene, eps)
         tracer = Tracer(scene, eps)
     with timer("intersections"):
         iel = compute_ielements(scene, eps, tracer.tri_ids)
@@ -125,10 +127,15 @@ def compute_shadows(scene: Scene, light: Sun | PointLight, eps: float | None = N
         regions, lit_r = _merge(arr, graph, verts, cyc, regions, lit_r)
     with timer("output"):
         res = _assemble(scene, light, regions, lit_r, verts, sk)
+        if back_map is not None:
+            face_src, corner_src = back_map
+            res.source_face = face_src[res.source_face]
+            res.corner_weights.corners = corner_src[res.corner_weights.corners]
     res.eps = eps
     st = res.stats
     st.update(
-        faces_in=scene.n_faces,
+        faces_in=user_scene.n_faces,
+        non_planar_faces=0 if back_map is None else int(np.sum(np.bincount(back_map[0]) > 1)),
         faces_out=res.n_faces,
         silhouette_edges=len(sk.silhouette_edges),
         candidate_nodes=sk.n_candidate_nodes,
@@ -147,6 +154,40 @@ def compute_shadows(scene: Scene, light: Sun | PointLight, eps: float | None = N
     )
     del tracemalloc_was
     return res
+
+
+# ----------------------------------------------------------------- non-planar faces
+def _planarize(scene: Scene, eps: float):
+    """Faces that are not planar within eps/2 are replaced by their triangles (as a renderer
+    does), so that what blocks light and what receives it are the same surface. Returns the scene
+    to work on and (internal face -> input face, internal corner -> input corner), or None."""
+    cf = scene.corner_face
+    rel = scene.vertices[scene.corner_verts] - scene.face_centroid[cf]
+    dev = np.abs(U.rowdot(rel, scene.face_normals[cf]))
+    dmax = np.maximum.reduceat(dev, scene.face_offsets[:-1])
+    bad = (dmax > 0.5 * eps) & (scene.face_sizes > 3)
+    if not bad.any():
+        return scene, None
+    tris, tface, _ = scene.triangles
+    tsel = bad[tface]
+    good = np.flatnonzero(~bad)
+    k = scene.face_sizes[good]
+    g_corners = scene.face_offsets[good].repeat(k) + U.ragged_arange(k)
+    t_corners = tris[tsel]
+    t_face = tface[tsel]
+    # internal faces ordered by input face: good faces and the triangles of bad ones
+    f_all = np.concatenate([good, t_face])
+    sizes = np.concatenate([k, np.full(len(t_face), 3)])
+    order = np.argsort(f_all, kind="stable")
+    starts = np.concatenate([np.cumsum(k) - k, len(g_corners) + 3 * np.arange(len(t_face))])
+    corner_pool = np.concatenate([g_corners, t_corners.ravel()])
+    sz = sizes[order]
+    idx = starts[order].repeat(sz) + U.ragged_arange(sz)
+    corner_src = corner_pool[idx]
+    off = np.zeros(len(order) + 1, dtype=np.int64)
+    np.cumsum(sz, out=off[1:])
+    inner = Scene(scene.vertices, off, scene.corner_verts[corner_src])
+    return inner, (f_all[order], corner_src)
 
 
 # ----------------------------------------------------------------- splitting

@@ -39,7 +39,9 @@ def build_scene(bpy, sun_dir):
     bpy.context.active_object.name = "TableTop"
     for x in (-0.8, 0.8):
         for y in (-0.45, 0.45):
-            bpy.ops.mesh.primitive_cube_add(size=1, location=(0.2 + x, -1.6 + y, 0.51), scale=(0.08, 0.08, 1.02))
+            bpy.ops.mesh.primitive_cube_add(
+                size=1, location=(0.2 + x, -1.6 + y, 0.51), scale=(0.08, 0.08, 1.02)
+            )
             bpy.context.active_object.name = "TableLeg"
     bpy.ops.object.light_add(type="SUN")
     sun = bpy.context.active_object
@@ -114,8 +116,8 @@ def main(argv=None) -> int:
     ap.add_argument("--resolution", type=int, nargs=2, default=(800, 500))
     a = ap.parse_args(argv)
     import bpy
-
     from exact_shadows_job import load_extension
+
     from robust_skeleton.demo import sun_direction
 
     ext = load_extension()
@@ -126,7 +128,9 @@ def main(argv=None) -> int:
     d = sun_direction(15.0)
     build_scene(bpy, tuple(d))
     t0 = time.perf_counter()
-    summary = job.run_job(bpy.context, job.Options(light="Sun"), progress=lambda m: print(f"[exact_shadows] {m}"))
+    summary = job.run_job(
+        bpy.context, job.Options(light="Sun"), progress=lambda m: print(f"[exact_shadows] {m}")
+    )
     t_job = time.perf_counter() - t0
     style_results(bpy, bake)
     os.makedirs(a.out, exist_ok=True)

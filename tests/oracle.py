@@ -49,6 +49,28 @@ def _inside_2d(p, Q):
     return inside, d
 
 
+def _line_edge_distance(S, D, o, x, y, Q):
+    """Smallest 3-D distance between lines S + t D and the edges of polygon Q (2-D in (o, x, y))."""
+    A = o + np.outer(Q[:, 0], x) + np.outer(Q[:, 1], y)
+    Bq = np.roll(A, -1, axis=0)
+    E = Bq - A  # (k,3)
+    w0 = S[:, None, :] - A[None]  # (m,k,3)
+    a = (D * D).sum(1)[:, None]
+    b = (D[:, None, :] * E[None]).sum(2)
+    c = (E * E).sum(1)[None]
+    dd = (D[:, None, :] * w0).sum(2)
+    e = (E[None] * w0).sum(2)
+    den = a * c - b * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.where(den > 1e-300, (a * e - b * dd) / den, 0.0)
+    u = np.clip(u, 0, 1)
+    P = A[None] + E[None] * u[..., None]  # closest point on each edge (for the clipped parameter)
+    v = P - S[:, None, :]
+    tl = (v * D[:, None, :]).sum(2)
+    dist = np.linalg.norm(v - D[:, None, :] * tl[..., None], axis=2)
+    return dist.min(1)
+
+
 def sample_in_polygon(P, n_pts, margin, rng):
     """Random points inside a 3-D polygon, at least margin from its edges."""
     fr = _frame(P)
@@ -116,7 +138,9 @@ class Blockers:
                 X = S[idx] + D[idx] * t[idx, None]
                 p = np.stack([(X - o) @ x, (X - o) @ y], axis=1)
                 ins, d = _inside_2d(p, Q)
-                near = d <= margin
+                # ambiguous: the ray line comes within margin of an edge of the polygon in 3-D
+                # (for grazing rays this is much less than the in-plane distance)
+                near = (d <= margin) | (_line_edge_distance(S[idx], D[idx], o, x, y, Q) <= margin)
                 blocked[idx[ins & ~near]] = True
                 amb[idx[near]] = True
             ii = np.flatnonzero(inplane)

@@ -225,3 +225,32 @@ def test_extruded_text_from_blender_grazing_receivers():
     n, bad, _ = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, res, ("sun", z["sun"]),
                               n_per_face=4, margin=2e-3)
     assert n > 1000 and bad == 0
+
+
+def test_non_planar_quads_act_as_their_fan_triangles():
+    """A wavy ground of non-planar quads under a floating box: non-planar faces are treated as
+    their triangles from the first corner (checked by an oracle whose blockers are those
+    triangles, built here), and every output piece still reports its input quad."""
+    rng = np.random.default_rng(4)
+    n = 8
+    xs = np.linspace(-4, 4, n + 1)
+    Vg = np.array([[x, y, 0.15 * rng.standard_normal()] for y in xs for x in xs])
+    quads = [[j * (n + 1) + i, j * (n + 1) + i + 1, (j + 1) * (n + 1) + i + 1, (j + 1) * (n + 1) + i]
+             for j in range(n) for i in range(n)]
+    b = Builder().add(Vg.tolist(), quads).box((-1, -1, 1.5), (1, 1, 2.2))
+    V, F = b.arrays()
+    sc = Scene.from_polygons(V, F)
+    res = compute_shadows(sc, Sun(OBLIQUE))
+    assert res.stats["non_planar_faces"] > 50
+    tris = []
+    for p in F:
+        tris += [[p[0], p[k], p[k + 1]] for k in range(1, len(p) - 1)]
+    tri = Scene.from_polygons(V, tris)
+    n_ok, bad, _ = check_shadows(tri.vertices, tri.face_offsets, tri.corner_verts, res, ("sun", OBLIQUE),
+                                 n_per_face=6)
+    assert n_ok > 300 and bad == 0
+    assert set(res.source_face.tolist()) == set(range(sc.n_faces))
+    A = res.face_areas()
+    tri_area = np.array([0.5 * np.linalg.norm(np.cross(V[b_] - V[a_], V[c_] - V[a_])) for a_, b_, c_ in tris])
+    src_area = np.add.reduceat(tri_area, np.r_[0, np.cumsum([len(p) - 2 for p in F])[:-1]])
+    assert np.allclose(np.bincount(res.source_face, weights=A, minlength=sc.n_faces), src_area, rtol=1e-9)
