@@ -94,8 +94,25 @@ def _unique_name(existing, base: str, light_name: str) -> str:
     return name
 
 
-def run_job(context, opts: Options, progress=print) -> Summary:
-    """Compute exact shadows for the scene in ``context`` and write the results."""
+@dataclass
+class Prepared:
+    """Everything read from the scene before the core runs (main thread only)."""
+
+    opts: Options
+    light_ob: object
+    light: object
+    used: list
+    V: object
+    off: object
+    cv: object
+    vo: object
+    fo: object
+    co: object
+    t0: float
+
+
+def prepare(context, opts: Options, progress=print) -> Prepared:
+    """Find the light, read and check the scene. Changes nothing."""
     t0 = time.perf_counter()
     light_ob, light = find_light(context, opts.light)
     if opts.eps < 0:
@@ -112,16 +129,29 @@ def run_job(context, opts: Options, progress=print) -> Summary:
                 f"REPLACE works on mesh objects only; '{bad[0]}' is not a mesh (use output NEW)"
             )
     used, V, off, cv, vo, fo, co = concat(items)
+    return Prepared(opts, light_ob, light, used, V, off, cv, vo, fo, co, t0)
+
+
+def compute(prep: Prepared, progress=print, core_progress=None):
+    """Run the core (no bpy: safe in a worker thread). ``core_progress`` may raise Cancelled."""
     try:
-        scene = Scene(V, off, cv)
+        scene = Scene(prep.V, prep.off, prep.cv)
         progress(f"computing: {scene.n_faces} faces")
-        res = compute_shadows(scene, light, eps=opts.eps if opts.eps > 0 else None)
+        eps = prep.opts.eps if prep.opts.eps > 0 else None
+        res = compute_shadows(scene, prep.light, eps=eps, progress=core_progress)
     except ValueError as e:
-        raise JobError(_locate(str(e), used, vo, fo)) from e
+        raise JobError(_locate(str(e), prep.used, prep.vo, prep.fo)) from e
     progress(
         f"skeleton: {res.stats['silhouette_edges']} silhouette edges, {res.stats['nodes']} nodes, "
         f"{res.stats['arcs']} arcs; {res.n_faces} faces out"
     )
+    return res
+
+
+def finish(context, prep: Prepared, res, progress=print) -> Summary:
+    """Write the results into the scene (main thread)."""
+    opts, used, fo = prep.opts, prep.used, prep.fo
+    light_ob = prep.light_ob
     # attribute names: a second run keeps the first run's attributes (two lights, two names)
     existing = set()
     for it in used:
@@ -130,9 +160,9 @@ def run_job(context, opts: Options, progress=print) -> Summary:
         lit_name=_unique_name(existing, opts.lit_attribute, light_ob.name),
         facing_name=_unique_name(existing, opts.facing_attribute, light_ob.name),
         boundary_name=_unique_name(existing, opts.boundary_attribute, light_ob.name),
-        scene_corner_verts=cv,
+        scene_corner_verts=prep.cv,
     )
-    meshes = write_results(res, used, vo, fo, co, names)
+    meshes = write_results(res, used, prep.vo, fo, prep.co, names)
     coll = None
     if opts.output == "NEW":
         coll = bpy.data.collections.get(COLLECTION)
@@ -165,10 +195,17 @@ def run_job(context, opts: Options, progress=print) -> Summary:
     summary = Summary(
         light_ob.name, int(fo[-1]), int(tgt_faces.sum()), len(meshes),
         float(A[tgt_faces & res.lit].sum()), float(A[tgt_faces].sum()),
-        time.perf_counter() - t0, names["lit_name"], res.stats,
+        time.perf_counter() - prep.t0, names["lit_name"], res.stats,
     )
     progress(summary.text())
     return summary
+
+
+def run_job(context, opts: Options, progress=print) -> Summary:
+    """Compute exact shadows for the scene in ``context`` and write the results."""
+    prep = prepare(context, opts, progress)
+    res = compute(prep, progress)
+    return finish(context, prep, res, progress)
 
 
 def _locate(msg: str, used, vo, fo) -> str:

@@ -5,10 +5,11 @@ Pure numpy + embreex + manifold3d; no bpy. Arrays in and out, in Blender's mesh 
 
 from .lights import PointLight, Sun
 from .scene import Scene
-from .shadows import CornerWeights, ShadowResult, compute_shadows, default_eps
+from .shadows import Cancelled, CornerWeights, ShadowResult, compute_shadows, default_eps
 from .skeleton import Skeleton
 
 __all__ = [
+    "Cancelled",
     "CornerWeights",
     "PointLight",
     "Scene",

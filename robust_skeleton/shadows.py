@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import time
-import tracemalloc
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
@@ -69,12 +68,26 @@ class ShadowResult:
         return 0.5 * np.linalg.norm(np.add.reduceat(cr, self.face_offsets[:-1], axis=0), axis=1)
 
 
+class Cancelled(Exception):
+    """Raised by a progress callback to stop compute_shadows between two phases."""
+
+
+# typical share of the total time at the start of each phase (measured on the bunny field)
+_PHASE_START = {
+    "setup": 0.0, "intersections": 0.08, "silhouettes": 0.28, "nodes": 0.31, "arcs": 0.43,
+    "validation": 0.47, "split": 0.50, "classify": 0.68, "merge": 0.94, "output": 0.96,
+}
+
+
 class _Timer:
-    def __init__(self):
+    def __init__(self, progress=None):
         self.t = {}
+        self.progress = progress
 
     @contextmanager
     def __call__(self, name):
+        if self.progress is not None:
+            self.progress(name, _PHASE_START.get(name, 0.0))
         t0 = time.perf_counter()
         yield
         self.t[name] = self.t.get(name, 0.0) + time.perf_counter() - t0
@@ -85,8 +98,13 @@ def default_eps(scene: Scene) -> float:
     return DEFAULT_EPS_RELATIVE * scene.diagonal
 
 
-def compute_shadows(scene: Scene, light: Sun | PointLight, eps: float | None = None) -> ShadowResult:
-    """Exact cast shadows of a sun or point lamp on every face of the scene (see README)."""
+def compute_shadows(
+    scene: Scene, light: Sun | PointLight, eps: float | None = None, progress=None
+) -> ShadowResult:
+    """Exact cast shadows of a sun or point lamp on every face of the scene (see README).
+
+    ``progress(phase, fraction)``, if given, is called at the start of every phase; it may raise
+    :class:`Cancelled` (or any exception) to stop the computation, which then returns nothing."""
     if not isinstance(scene, Scene):
         raise ValueError("scene must be a robust_skeleton.Scene")
     if not isinstance(light, (Sun, PointLight)):
@@ -96,8 +114,7 @@ def compute_shadows(scene: Scene, light: Sun | PointLight, eps: float | None = N
     eps = float(eps)
     if not np.isfinite(eps) or eps <= 0:
         raise ValueError(f"eps must be a positive length, got {eps}")
-    timer = _Timer()
-    tracemalloc_was = tracemalloc.is_tracing()
+    timer = _Timer(progress)
     t_all = time.perf_counter()
     with timer("setup"):
         user_scene = scene
@@ -132,6 +149,8 @@ def compute_shadows(scene: Scene, light: Sun | PointLight, eps: float | None = N
             res.source_face = face_src[res.source_face]
             res.corner_weights.corners = corner_src[res.corner_weights.corners]
     res.eps = eps
+    if progress is not None:
+        progress("done", 1.0)
     st = res.stats
     st.update(
         faces_in=user_scene.n_faces,
@@ -152,7 +171,6 @@ def compute_shadows(scene: Scene, light: Sun | PointLight, eps: float | None = N
         seconds={k: round(v, 4) for k, v in timer.t.items()},
         total_seconds=round(time.perf_counter() - t_all, 4),
     )
-    del tracemalloc_was
     return res
 
 

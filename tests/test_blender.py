@@ -376,6 +376,37 @@ def test_bake_mask_to_corner_colours(ext):
     assert np.allclose(col[cl, :3], 1.0, atol=0.01) and (col[~cl, :3] < 0.5).all()
 
 
+def test_cancel_leaves_scene_unchanged_and_invoke_in_background(ext):
+    build_scene()
+    job = sys.modules["bl_ext.user_default.exact_shadows.operators.job"]
+    core = sys.modules["bl_ext.user_default.exact_shadows.robust_skeleton"]
+    before = _names()
+    prep = job.prepare(bpy.context, job.Options(light="Sun"), progress=lambda m: None)
+
+    def esc(phase, frac):  # what Esc does in the modal operator: stop at the next phase
+        if phase == "split":
+            raise core.Cancelled()
+
+    with pytest.raises(core.Cancelled):
+        job.compute(prep, progress=lambda m: None, core_progress=esc)
+    assert _names() == before and "Exact Shadows" not in bpy.data.collections
+    # INVOKE in background mode runs synchronously
+    assert bpy.ops.exact_shadows.compute("INVOKE_DEFAULT", light="Sun") == {"FINISHED"}
+    st = bpy.context.scene.exact_shadows
+    assert st.last_faces_in > 0 and st.last_faces_out >= st.last_faces_in and 0 < st.last_lit_area
+    assert "lit" in st.last_summary
+
+
+def test_panel_and_preferences_registered(ext):
+    assert hasattr(bpy.types, "EXACT_SHADOWS_PT_panel")
+    pt = bpy.types.EXACT_SHADOWS_PT_panel
+    assert pt.bl_space_type == "VIEW_3D" and pt.bl_region_type == "UI" and pt.bl_category == "Exact Shadows"
+    prefs = bpy.context.preferences.addons["bl_ext.user_default.exact_shadows"].preferences
+    assert prefs.lit_attribute == "shadow_lit" and prefs.default_eps == 0.0
+    st = bpy.context.scene.exact_shadows
+    assert st.targets == "VISIBLE" and st.output == "NEW"
+
+
 def test_zz_linux_zip_with_wheels_installs_and_runs(ext, tmp_path):
     """The packaged linux-x64 zip (wheels bundled by `make extension`) installs into bpy, enables,
     and its installed copy computes shadows. Runs last: it replaces the installed extension."""

@@ -254,3 +254,24 @@ def test_non_planar_quads_act_as_their_fan_triangles():
     tri_area = np.array([0.5 * np.linalg.norm(np.cross(V[b_] - V[a_], V[c_] - V[a_])) for a_, b_, c_ in tris])
     src_area = np.add.reduceat(tri_area, np.r_[0, np.cumsum([len(p) - 2 for p in F])[:-1]])
     assert np.allclose(np.bincount(res.source_face, weights=A, minlength=sc.n_faces), src_area, rtol=1e-9)
+
+
+def test_progress_and_cancel():
+    b = Builder().grid(-4, -4, 4, 4, 4, 4).box((-1, -1, 0.5), (1, 1, 1.5))
+    V, F = b.arrays()
+    sc = Scene.from_polygons(V, F)
+    seen = []
+    res = compute_shadows(sc, Sun(OBLIQUE), progress=lambda ph, f: seen.append((ph, f)))
+    fr = [f for _, f in seen]
+    assert fr == sorted(fr) and fr[-1] == 1.0
+    assert {"nodes", "arcs", "split", "classify"} <= {p for p, _ in seen}
+    assert res.n_faces > sc.n_faces
+
+    from robust_skeleton import Cancelled
+
+    def stop(ph, f):
+        if ph == "split":
+            raise Cancelled()
+
+    with pytest.raises(Cancelled):
+        compute_shadows(sc, Sun(OBLIQUE), progress=stop)

@@ -28,6 +28,31 @@ class ExactShadowsSettings(bpy.types.PropertyGroup):
     last_seconds: bpy.props.FloatProperty()
 
 
+_ADDON = __package__.rpartition(".")[0] or __package__
+
+
+class ExactShadowsPreferences(bpy.types.AddonPreferences):
+    """Defaults used by the panel: epsilon and the attribute names."""
+
+    bl_idname = _ADDON
+
+    default_eps: bpy.props.FloatProperty(name="Default epsilon", min=0.0, default=0.0, precision=6,
+                                         unit="LENGTH", description="0 = automatic (1e-5 x scene size)")
+    lit_attribute: bpy.props.StringProperty(name="Lit attribute", default="shadow_lit")
+    boundary_attribute: bpy.props.StringProperty(name="Boundary attribute", default="shadow_boundary")
+
+    def draw(self, context):
+        col = self.layout.column()
+        col.prop(self, "default_eps")
+        col.prop(self, "lit_attribute")
+        col.prop(self, "boundary_attribute")
+
+
+def preferences(context):
+    addon = context.preferences.addons.get(_ADDON)
+    return addon.preferences if addon else None
+
+
 class EXACT_SHADOWS_PT_panel(bpy.types.Panel):
     bl_label = "Exact Shadows"
     bl_space_type = "VIEW_3D"
@@ -41,9 +66,13 @@ class EXACT_SHADOWS_PT_panel(bpy.types.Panel):
         col.prop(st, "eps")
         col.prop(st, "targets")
         col.prop(st, "output")
+        prefs = preferences(context)
         op = col.operator("exact_shadows.compute", icon="LIGHT_SUN")
         op.light = st.light.name if st.light else ""
-        op.eps = st.eps
+        op.eps = st.eps if st.eps > 0 or prefs is None else prefs.default_eps
+        if prefs is not None:
+            op.lit_attribute = prefs.lit_attribute
+            op.boundary_attribute = prefs.boundary_attribute
         op.targets = st.targets
         op.output = st.output
         row = col.row(align=True)
@@ -57,7 +86,7 @@ class EXACT_SHADOWS_PT_panel(bpy.types.Panel):
             box.label(text=f"Time: {st.last_seconds:.2f} s")
 
 
-classes = (ExactShadowsSettings, EXACT_SHADOWS_PT_panel)
+classes = (ExactShadowsPreferences, ExactShadowsSettings, EXACT_SHADOWS_PT_panel)
 
 
 def register_properties():
