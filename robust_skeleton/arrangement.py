@@ -80,10 +80,16 @@ def _merge_close(face: np.ndarray, xy: np.ndarray, g: float) -> np.ndarray:
     if n == 0:
         return lab
     keys = []
+    B = np.int64(1 << 21)
     for ox, oy in ((0.0, 0.0), (0.5, 0.0), (0.0, 0.5), (0.5, 0.5)):
         q = np.floor(xy / g + [ox, oy]).astype(np.int64)
-        k = np.stack([face, q[:, 0], q[:, 1]], axis=1)
-        keys.append(np.unique(k, axis=0, return_inverse=True)[1].ravel())
+        q -= q.min(0)
+        if q.max() < B and face.max() < (1 << 20):
+            k1 = (face * B + q[:, 0]) * B + q[:, 1]
+            keys.append(np.unique(k1, return_inverse=True)[1].ravel())
+        else:
+            k = np.stack([face, q[:, 0], q[:, 1]], axis=1)
+            keys.append(np.unique(k, axis=0, return_inverse=True)[1].ravel())
     for _ in range(64):
         old = lab
         for inv in keys:

@@ -219,14 +219,14 @@ def _split(arr: Arrangement, sf, q0, q1):
         cyc = Cycles(z, z, z, z, z, z, np.zeros(0), z)
         return graph, verts, cyc, z
     tiny = (1e-3 * arr.eps) ** 2  # numerically flat cycles are degenerate, not islands
-    for it in range(3):
+    for it in range(2):  # one bridging pass; faces still holding islands get triangulated
         graph, verts = arr.build_graph(sf, q0, q1)
         cyc = arr.cycles(graph, verts)
         # per face: the outer cycle is the most negative; others with negative area are islands
         neg = cyc.cyc_area < -tiny
         nneg = np.bincount(cyc.cyc_face[neg], minlength=sc.n_faces)
         bad = np.flatnonzero(nneg > 1)
-        if bad.size == 0 or it == 2:
+        if bad.size == 0 or it == 1:
             break
         outer = np.full(sc.n_faces, -1)
         ordr = np.argsort(cyc.cyc_area)[::-1]
