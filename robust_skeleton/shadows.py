@@ -166,6 +166,7 @@ def compute_shadows(
         i_edges=int(len(iel.edge_p0)),
         i_vertices=int(len(iel.vert_t)),
         split_faces=int(len(np.unique(sf))),
+        triangulated_island_faces=int(len(island_faces)),
         rays=int(tracer.n_rays),
         ray_batches=int(tracer.n_queries),
         seconds={k: round(v, 4) for k, v in timer.t.items()},

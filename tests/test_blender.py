@@ -407,6 +407,14 @@ def test_panel_and_preferences_registered(ext):
     assert st.targets == "VISIBLE" and st.output == "NEW"
 
 
+def test_show_skeleton_wire_object(ext):
+    build_scene()
+    assert bpy.ops.exact_shadows.compute(light="Sun", show_skeleton=True) == {"FINISHED"}
+    sk = bpy.data.objects["Sun_skeleton"]
+    assert sk.display_type == "WIRE" and len(sk.data.vertices) > 10 and len(sk.data.edges) > 10
+    assert len(sk.data.polygons) == 0
+
+
 def test_zz_linux_zip_with_wheels_installs_and_runs(ext, tmp_path):
     """The packaged linux-x64 zip (wheels bundled by `make extension`) installs into bpy, enables,
     and its installed copy computes shadows. Runs last: it replaces the installed extension."""
