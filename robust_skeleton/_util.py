@@ -63,6 +63,35 @@ def pairs_in_groups(keys: np.ndarray, items: np.ndarray) -> tuple[np.ndarray, np
     return unique_pairs(i, j)
 
 
+def pairs_in_groups_chunked(keys: np.ndarray, items: np.ndarray, max_pairs: int = 4_000_000):
+    """Like :func:`pairs_in_groups`, yielding the pairs in chunks of about ``max_pairs`` to bound
+    memory. Pairs are deduplicated within a chunk only (a pair met in several groups may come
+    again in another chunk)."""
+    if keys.size == 0:
+        return
+    o = np.lexsort((items, keys))
+    k, it = keys[o], items[o]
+    start = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+    size = np.diff(np.r_[start, len(k)])
+    gend = np.repeat(start + size, size)
+    pos = np.arange(len(k))
+    cnt = gend - pos - 1
+    csum = np.cumsum(cnt)
+    total = int(csum[-1]) if csum.size else 0
+    cuts = np.searchsorted(csum, np.arange(max_pairs, total, max_pairs), side="left")
+    bounds = np.r_[0, cuts + 1, len(k)]
+    for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
+        if hi <= lo:
+            continue
+        c = cnt[lo:hi]
+        a = np.repeat(pos[lo:hi], c)
+        b = a + 1 + ragged_arange(c)
+        i, j = it[a], it[b]
+        keep = i != j
+        i, j = np.minimum(i[keep], j[keep]), np.maximum(i[keep], j[keep])
+        yield unique_pairs(i, j)
+
+
 def cross_pairs_in_groups(
     keys_a: np.ndarray, items_a: np.ndarray, keys_b: np.ndarray, items_b: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:

@@ -155,9 +155,6 @@ class Arrangement:
         )
         M = np.int64(1 << 20)
         key = (it_face[s] * M + ix) * M + iy
-        A, B = U.pairs_in_groups(key, s)
-        keep = ~(is_b[A] & is_b[B])
-        A, B = A[keep], B[keep]
         # ---- points: constraint end points, face corners, crossings
         n_pts0 = 2 * nc
         pt_face = [seg_face, seg_face]
@@ -174,46 +171,50 @@ class Arrangement:
         item_pid1 = np.concatenate([end_pid_b, nc + np.arange(nc)])
         n_pts = n_pts0 + nb
         rec_item, rec_t, rec_pid = [], [], []
-        P0, P1 = it_p0[A], it_p1[A]
-        Q0, Q1 = it_p0[B], it_p1[B]
-        rA, rB = P1 - P0, Q1 - Q0
-        lA = np.linalg.norm(rA, axis=1)
-        lB = np.linalg.norm(rB, axis=1)
-        den = U.cross2(rA, rB)
-        w = Q0 - P0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = U.cross2(w, rB) / den
-            u = U.cross2(w, rA) / den
-        tolA = eps / np.maximum(lA, 1e-300)
-        tolB = eps / np.maximum(lB, 1e-300)
-        proper = (
-            (np.abs(den) > 1e-12 * lA * lB)
-            & (t > tolA) & (t < 1 - tolA) & (u > tolB) & (u < 1 - tolB)
-        )
-        ip = np.flatnonzero(proper)
-        X = P0[ip] + rA[ip] * t[ip, None]
-        xp = n_pts + np.arange(len(ip))
-        n_pts += len(ip)
-        pt_face.append(it_face[A[ip]])
-        pt_xy.append(X)
-        rec_item += [A[ip], B[ip]]
-        rec_t += [t[ip], u[ip]]
-        rec_pid += [xp, xp]
-        # end points within eps of the other segment (T-junctions, overlaps, touching ends)
-        for (S0, rS, lS, items_S), (T_pid, T_pts) in (
-            ((P0, rA, lA, A), (item_pid0[B], Q0)),
-            ((P0, rA, lA, A), (item_pid1[B], Q1)),
-            ((Q0, rB, lB, B), (item_pid0[A], P0)),
-            ((Q0, rB, lB, B), (item_pid1[A], P1)),
-        ):
-            L2 = np.maximum(lS * lS, 1e-300)
-            tt = U.rowdot(T_pts - S0, rS) / L2
-            ttc = np.clip(tt, 0, 1)
-            d = np.linalg.norm(S0 + rS * ttc[:, None] - T_pts, axis=1)
-            ok = (d <= eps) & (tt >= -eps / np.maximum(lS, 1e-300)) & (tt <= 1 + eps / np.maximum(lS, 1e-300))
-            rec_item.append(items_S[ok])
-            rec_t.append(ttc[ok])
-            rec_pid.append(T_pid[ok])
+        for A, B in U.pairs_in_groups_chunked(key, s):
+            keep = ~(is_b[A] & is_b[B])
+            A, B = A[keep], B[keep]
+            P0, P1 = it_p0[A], it_p1[A]
+            Q0, Q1 = it_p0[B], it_p1[B]
+            rA, rB = P1 - P0, Q1 - Q0
+            lA = np.linalg.norm(rA, axis=1)
+            lB = np.linalg.norm(rB, axis=1)
+            den = U.cross2(rA, rB)
+            w = Q0 - P0
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = U.cross2(w, rB) / den
+                u = U.cross2(w, rA) / den
+            tolA = eps / np.maximum(lA, 1e-300)
+            tolB = eps / np.maximum(lB, 1e-300)
+            proper = (
+                (np.abs(den) > 1e-12 * lA * lB)
+                & (t > tolA) & (t < 1 - tolA) & (u > tolB) & (u < 1 - tolB)
+            )
+            ip = np.flatnonzero(proper)
+            X = P0[ip] + rA[ip] * t[ip, None]
+            xp = n_pts + np.arange(len(ip))
+            n_pts += len(ip)
+            pt_face.append(it_face[A[ip]])
+            pt_xy.append(X)
+            rec_item += [A[ip], B[ip]]
+            rec_t += [t[ip], u[ip]]
+            rec_pid += [xp, xp]
+            # end points within eps of the other segment (T-junctions, overlaps, touching ends)
+            for (S0, rS, lS, items_S), (T_pid, T_pts) in (
+                ((P0, rA, lA, A), (item_pid0[B], Q0)),
+                ((P0, rA, lA, A), (item_pid1[B], Q1)),
+                ((Q0, rB, lB, B), (item_pid0[A], P0)),
+                ((Q0, rB, lB, B), (item_pid1[A], P1)),
+            ):
+                L2 = np.maximum(lS * lS, 1e-300)
+                tt = U.rowdot(T_pts - S0, rS) / L2
+                ttc = np.clip(tt, 0, 1)
+                d = np.linalg.norm(S0 + rS * ttc[:, None] - T_pts, axis=1)
+                tol = eps / np.maximum(lS, 1e-300)
+                ok = (d <= eps) & (tt >= -tol) & (tt <= 1 + tol)
+                rec_item.append(items_S[ok])
+                rec_t.append(ttc[ok])
+                rec_pid.append(T_pid[ok])
         # own end points of constraints
         ci = nb + np.arange(nc)
         rec_item += [ci, ci]
