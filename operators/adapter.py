@@ -127,11 +127,16 @@ def check_items(items: list[Item]) -> None:
     """Clear errors before any change: no targets, NaN vertices, empty meshes."""
     if not any(it.target for it in items):
         raise JobError("No mesh targets: no visible mesh, curve or text object to receive shadows")
+    faces_of: dict = {}
+    for it in items:
+        if it.target:
+            faces_of[it.source.name] = faces_of.get(it.source.name, 0) + len(it.face_offsets) - 1
+    for name, nf in faces_of.items():
+        if nf == 0:  # an instancer whose own mesh is empty still has its instances' faces
+            raise JobError(f"Object '{name}' has an empty mesh (no faces)")
     for it in items:
         if not it.target:
             continue
-        if len(it.face_offsets) < 2:
-            raise JobError(f"Object '{it.source.name}' has an empty mesh (no faces)")
         bad = ~np.isfinite(it.vertices).all(axis=1)
         if bad.any():
             raise JobError(

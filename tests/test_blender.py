@@ -55,16 +55,19 @@ def world_polys(objs):
     doubled = {i.parent.original.name for i in dg.object_instances if i.is_instance and i.parent}
     for inst in dg.object_instances:
         src = inst.parent.original if inst.is_instance and inst.parent else inst.object.original
-        if src.name not in names or inst.object.type not in {"MESH", "FONT", "CURVE"}:
+        if src.name not in names or inst.object.type not in {"MESH", "FONT", "CURVE", "META"}:
             continue
         if not inst.is_instance and inst.object.type != "MESH" and src.name in doubled:
             continue
         me = inst.object.to_mesh()
         M = np.array(inst.matrix_world)
-        co = np.array([M[:3, :3] @ v.co + M[:3, 3] for v in me.vertices])
+        co = np.array([M[:3, :3] @ v.co + M[:3, 3] for v in me.vertices]).reshape(-1, 3)
         for p in me.polygons:
-            cvs.extend([nv + i for i in p.vertices])
-            offs.append(len(cvs))
+            vs = list(p.vertices)
+            # non-planar faces block as their fan triangles (documented); planar ones are unchanged
+            for k in range(1, len(vs) - 1):
+                cvs.extend([nv + vs[0], nv + vs[k], nv + vs[k + 1]])
+                offs.append(len(cvs))
         Vs.append(co)
         nv += len(co)
         inst.object.to_mesh_clear()
@@ -413,6 +416,57 @@ def test_show_skeleton_wire_object(ext):
     sk = bpy.data.objects["Sun_skeleton"]
     assert sk.display_type == "WIRE" and len(sk.data.vertices) > 10 and len(sk.data.edges) > 10
     assert len(sk.data.polygons) == 0
+
+
+def _gn_instances_object():
+    """A plane whose geometry-nodes modifier instances small cubes on a 3x3 grid above it."""
+    bpy.ops.mesh.primitive_plane_add(size=1, location=(0, 0, 0))
+    ob = bpy.context.active_object
+    ob.name = "Instancer"
+    ng = bpy.data.node_groups.new("Scatter", "GeometryNodeTree")
+    ng.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    ng.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    gi = ng.nodes.new("NodeGroupInput")
+    go = ng.nodes.new("NodeGroupOutput")
+    grid = ng.nodes.new("GeometryNodeMeshGrid")
+    grid.inputs["Size X"].default_value = 4.0
+    grid.inputs["Size Y"].default_value = 4.0
+    grid.inputs["Vertices X"].default_value = 3
+    grid.inputs["Vertices Y"].default_value = 3
+    tr = ng.nodes.new("GeometryNodeTransform")
+    tr.inputs["Translation"].default_value = (0, 0, 1.5)
+    cube = ng.nodes.new("GeometryNodeMeshCube")
+    cube.inputs["Size"].default_value = (0.5, 0.5, 0.5)
+    iop = ng.nodes.new("GeometryNodeInstanceOnPoints")
+    ng.links.new(grid.outputs["Mesh"], tr.inputs["Geometry"])
+    ng.links.new(tr.outputs["Geometry"], iop.inputs["Points"])
+    ng.links.new(cube.outputs["Mesh"], iop.inputs["Instance"])
+    ng.links.new(iop.outputs["Instances"], go.inputs["Geometry"])
+    del gi
+    mod = ob.modifiers.new("GN", "NODES")
+    mod.node_group = ng
+    return ob
+
+
+def test_geometry_nodes_instances_and_metaball(ext):
+    fresh()
+    bpy.ops.mesh.primitive_plane_add(size=10)
+    bpy.context.active_object.name = "Floor"
+    inst = _gn_instances_object()
+    bpy.ops.object.metaball_add(type="BALL", radius=0.8, location=(-3, 3, 1.0))
+    bpy.context.active_object.name = "Blob"
+    bpy.ops.object.light_add(type="SUN", rotation=(0.5, 0.2, 0.4))
+    bpy.context.active_object.name = "Sun"
+    objs = [bpy.data.objects["Floor"], inst, bpy.data.objects["Blob"]]
+    V, off, cv = world_polys(objs)
+    assert len(off) - 1 > 9 * 12  # the nine instanced cubes (as triangles) are part of the input
+    assert bpy.ops.exact_shadows.compute(light="Sun") == {"FINISHED"}
+    outs = {o["exact_shadows_source"]: o for o in bpy.data.collections["Exact Shadows"].objects}
+    assert {"Floor", "Instancer"} <= set(outs)
+    assert len(outs["Instancer"].data.polygons) >= 9 * 6  # instances realised into the result
+    res = output_arrays(list(outs.values()))
+    n, bad, _ = check_shadows(V, off, cv, res, ("sun", sun_dir()), n_per_face=3, margin=2e-3)
+    assert n > 100 and bad == 0, (n, bad)
 
 
 def test_zz_linux_zip_with_wheels_installs_and_runs(ext, tmp_path):
