@@ -55,7 +55,8 @@ def build_scene(bpy, sun_dir):
     cam.data.lens = 38
     bpy.context.scene.camera = cam
     world = bpy.data.worlds.new("World")
-    world.use_nodes = True
+    if world.node_tree is None:  # Blender 4.x; 5.x always has a tree
+        world.use_nodes = True
     world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.6
     bpy.context.scene.world = world
 
@@ -64,7 +65,8 @@ def style_results(bpy, bake):
     """Lit faces warm, shadowed faces blue (the mask node group), boundary edges as red tubes."""
     coll = bpy.data.collections["Exact Shadows"]
     mat = bpy.data.materials.new("Demo")
-    mat.use_nodes = True
+    if mat.node_tree is None:  # Blender 4.x; 5.x always has a tree
+        mat.use_nodes = True
     bsdf = mat.node_tree.nodes["Principled BSDF"]
     bsdf.inputs["Base Color"].default_value = (0.9, 0.72, 0.45, 1)
     bake.add_mask(mat)
@@ -72,7 +74,8 @@ def style_results(bpy, bake):
     node.inputs["Shadow Color"].default_value = (0.05, 0.12, 0.45, 1)
     node.inputs["Strength"].default_value = 0.85
     edge_mat = bpy.data.materials.new("Boundary")
-    edge_mat.use_nodes = True
+    if edge_mat.node_tree is None:  # Blender 4.x; 5.x always has a tree
+        edge_mat.use_nodes = True
     em = edge_mat.node_tree.nodes["Principled BSDF"]
     em.inputs["Base Color"].default_value = (0.9, 0.05, 0.03, 1)
     em.inputs["Emission Color"].default_value = (0.9, 0.05, 0.03, 1)

@@ -316,7 +316,8 @@ def _mask_scene():
     bpy.ops.mesh.primitive_plane_add(size=4)
     ground = bpy.context.active_object
     m = bpy.data.materials.new("White")
-    m.use_nodes = True
+    if m.node_tree is None:  # Blender 4.x; 5.x always has a tree
+        m.use_nodes = True
     ground.data.materials.append(m)
     bpy.ops.mesh.primitive_cube_add(size=1, location=(0, 0, 3), scale=(3, 3, 0.05))  # roof over x<0
     bpy.context.active_object.location.x = -1.5
@@ -338,7 +339,8 @@ def test_mask_node_group_render_and_removal(ext, tmp_path):
     roof.hide_render = True  # only the mask may darken the ground in the render
     bpy.data.objects["Sun"].hide_render = True
     world = bpy.data.worlds.new("W")
-    world.use_nodes = True
+    if world.node_tree is None:  # Blender 4.x; 5.x always has a tree
+        world.use_nodes = True
     world.node_tree.nodes["Background"].inputs["Strength"].default_value = 1.0
     bpy.context.scene.world = world
     plain = _render(str(tmp_path / "plain.png"))
