@@ -14,22 +14,15 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:0] = [HERE, os.path.join(HERE, "..", "scripts")]
 
 import bpy
-import numpy as np
 import scenes
 from exact_shadows_job import load_extension
 
 load_extension()
 job = import_module("exact_shadows.operators.job")
+adapter = import_module("exact_shadows.operators.adapter")
 bpy.ops.wm.read_factory_settings(use_empty=True)
 V, off, cv = scenes.bunny_field()
-me = bpy.data.meshes.new("field")
-me.vertices.add(len(V))
-me.vertices.foreach_set("co", V.astype(np.float32).ravel())
-me.loops.add(len(cv))
-me.loops.foreach_set("vertex_index", cv.astype(np.int32))
-me.polygons.add(len(off) - 1)
-me.polygons.foreach_set("loop_start", off[:-1].astype(np.int32))
-me.update(calc_edges=True)
+me = adapter.build_mesh("field", V, off, cv)
 me.uv_layers.new(name="UVMap")
 ob = bpy.data.objects.new("Field", me)
 bpy.context.scene.collection.objects.link(ob)

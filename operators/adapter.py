@@ -134,23 +134,13 @@ def check_items(items: list[Item]) -> None:
     for name, nf in faces_of.items():
         if nf == 0:  # an instancer whose own mesh is empty still has its instances' faces
             raise JobError(f"Object '{name}' has an empty mesh (no faces)")
-    for it in items:
-        if not it.target:
-            continue
+    for it in sorted(items, key=lambda i: not i.target):  # targets first
         bad = ~np.isfinite(it.vertices).all(axis=1)
         if bad.any():
+            role = "" if it.target else " (a shadow caster)"
             raise JobError(
-                f"Object '{it.source.name}': vertex {int(np.flatnonzero(bad)[0])} has a NaN or "
+                f"Object '{it.source.name}'{role}: vertex {int(np.flatnonzero(bad)[0])} has a NaN or "
                 "infinite coordinate"
-            )
-    for it in items:
-        if it.target:
-            continue
-        bad = ~np.isfinite(it.vertices).all(axis=1)
-        if bad.any():
-            raise JobError(
-                f"Object '{it.source.name}' (a shadow caster): vertex {int(np.flatnonzero(bad)[0])} "
-                "has a NaN or infinite coordinate"
             )
 
 
