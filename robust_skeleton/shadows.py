@@ -161,7 +161,7 @@ def compute_shadows(
         nodes=sk.n_nodes,
         valid_nodes=int(sk.node_valid.sum()),
         arcs=sk.n_arcs,
-        crossing_pairs=int(getattr(sk, "n_crossing_pairs", 0)),
+        crossing_pairs=int(sk.n_crossing_pairs),
         boundary_segments=int(len(sf)),
         i_edges=int(len(iel.edge_p0)),
         i_vertices=int(len(iel.vert_t)),

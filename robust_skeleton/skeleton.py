@@ -57,6 +57,7 @@ class Skeleton:
     arc_end_blocker: np.ndarray = field(default=None)
     arc_end_points: np.ndarray = field(default=None)
     n_candidate_nodes: int = 0
+    n_crossing_pairs: int = 0
 
     @property
     def n_nodes(self) -> int:
