@@ -75,8 +75,12 @@ class Tracer:
         tmin: float | np.ndarray = 0.0,
         tmax: float | np.ndarray = np.inf,
         max_iter: int = 12,
+        ignore: np.ndarray | None = None,
+        group: np.ndarray | None = None,
     ) -> Trace:
-        """Trace rays O + t D (D unit) for t in [tmin, tmax]; stop at the first FullStab face."""
+        """Trace rays O + t D (D unit) for t in [tmin, tmax]; stop at the first FullStab face.
+        ``ignore`` (per ray) names a face group (``group[face]``, default the face itself) that the
+        ray passes through unseen: a face does not shadow itself."""
         r = len(O)
         tmin = np.broadcast_to(np.asarray(tmin, dtype=np.float64), (r,)).copy()
         tmax = np.broadcast_to(np.asarray(tmax, dtype=np.float64), (r,)).copy()
@@ -98,6 +102,10 @@ class Tracer:
                 O[active_h], D[active_h], self.tri_v[tri], self.tri_real[tri], self.eps
             )
             thit = tcur[active_h] + t[hit]
+            if ignore is not None:
+                hf = self.tri_face[tri]
+                own = (group[hf] if group is not None else hf) == ignore[active_h]
+                cls = np.where(own, P.MISS, cls)
             full = cls == P.FULL
             solid_face[active_h[full]] = self.tri_face[tri[full]]
             solid_t[active_h[full]] = thit[full]

@@ -120,6 +120,7 @@ def compute_shadows(
         user_scene = scene
         scene, back_map = _planarize(scene, eps)
         tracer = Tracer(scene, eps)
+        tracer.face_group = back_map[0] if back_map is not None else np.arange(scene.n_faces)
     with timer("intersections"):
         iel = compute_ielements(scene, eps, tracer.tri_ids)
     sk, segs = build_skeleton(scene, light, eps, tracer, iel, timer)
@@ -452,7 +453,9 @@ def _classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr) -
     sr, P = _sample_points(scene, regions, verts, arr)
     D = -light.travel(P)
     tmax = light.distance(P) - eps  # surfaces within eps of a lamp do not block it
-    tr = tracer.trace(P, D, eps, tmax)
+    # a face does not shadow itself (nor do the other triangles of a non-planar input face)
+    group = tracer.face_group
+    tr = tracer.trace(P, D, eps, tmax, ignore=group[regions.face[sr]], group=group)
     blocked = tr.solid_face >= 0
     certain = ~tr.unresolved
     if tr.graze_ray.size:

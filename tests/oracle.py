@@ -97,9 +97,10 @@ def sample_in_polygon(P, n_pts, margin, rng):
 class Blockers:
     """All input polygons, for brute-force shadow rays."""
 
-    def __init__(self, V, offsets, corners):
+    def __init__(self, V, offsets, corners, source=None):
         self.polys = []
-        for P in polygons(np.asarray(V, float), offsets, corners):
+        self.source = []
+        for i, P in enumerate(polygons(np.asarray(V, float), offsets, corners)):
             fr = _frame(P)
             if fr is None:
                 continue
@@ -107,8 +108,9 @@ class Blockers:
             o = P[0]
             Q = np.stack([(P - o) @ x, (P - o) @ y], axis=1)
             self.polys.append((o, n, x, y, Q))
+            self.source.append(i if source is None else int(source[i]))
 
-    def shadowed(self, S, D, tmax, tmin, margin, planes=None):
+    def shadowed(self, S, D, tmax, tmin, margin, planes=None, own_source=None):
         """For points S and unit directions D toward the light: 1 blocked, 0 free, -1 ambiguous
         (the ray passes within margin of a polygon's edge or lies in its plane). ``planes``
         (normals, offsets) of the faces the points lie on: polygons in that same plane never
@@ -116,7 +118,11 @@ class Blockers:
         m = len(S)
         blocked = np.zeros(m, bool)
         amb = np.zeros(m, bool)
-        for o, n, x, y, Q in self.polys:
+        for (o, n, x, y, Q), src in zip(self.polys, self.source, strict=True):
+            if own_source is not None:
+                skip = own_source == src  # a face does not shadow itself
+            else:
+                skip = np.zeros(m, bool)
             if planes is not None:
                 pn, _ = planes
                 # the blocker's plane is the sample's own face plane, through the sample point
@@ -128,6 +134,7 @@ class Blockers:
             with np.errstate(divide="ignore", invalid="ignore"):
                 t = num / den
             par = np.abs(den) < 1e-12
+            own = own | skip
             cand = ~par & (t > tmin) & (t < tmax) & ~own
             # rays lying in the polygon's plane are ambiguous if they could touch it
             inplane = par & (np.abs(num) < margin) & ~own
@@ -169,14 +176,14 @@ class Blockers:
 
 
 def check_shadows(scene_V, offsets, corners, res, light, n_per_face=6, margin=None, seed=0,
-                  max_faces=None, allow_bad=0):
+                  max_faces=None, allow_bad=0, blocker_source=None):
     """Compare every output face's lit flag with brute-force shadow rays from random interior
     points. Returns (checked points, disagreements). Points whose ray is ambiguous are skipped."""
     rng = np.random.default_rng(seed)
     eps = res.eps
     if margin is None:
         margin = 20 * eps
-    B = Blockers(scene_V, offsets, corners)
+    B = Blockers(scene_V, offsets, corners, blocker_source)
     outp = polygons(res.vertices, res.face_offsets, res.corner_verts)
     faces = np.arange(len(outp))
     if max_faces is not None and len(faces) > max_faces:
@@ -208,7 +215,9 @@ def check_shadows(scene_V, offsets, corners, res, light, n_per_face=6, margin=No
         if fr is not None:
             pl_n[i] = fr[0]
             pl_d[i] = P.mean(0) @ fr[0]
-    sh = B.shadowed(S, D, tmax, 2 * eps, margin, planes=(pl_n[F], pl_d[F]))
+    src = getattr(res, "source_face", None)
+    own = None if src is None else np.asarray(src)[F]
+    sh = B.shadowed(S, D, tmax, 2 * eps, margin, planes=(pl_n[F], pl_d[F]), own_source=own)
     ok = sh >= 0
     expect_lit = sh == 0
     got = res.lit[F]

@@ -246,8 +246,9 @@ def test_non_planar_quads_act_as_their_fan_triangles():
     for p in F:
         tris += [[p[0], p[k], p[k + 1]] for k in range(1, len(p) - 1)]
     tri = Scene.from_polygons(V, tris)
+    tri_src = np.repeat(np.arange(len(F)), [len(p) - 2 for p in F])
     n_ok, bad, _ = check_shadows(tri.vertices, tri.face_offsets, tri.corner_verts, res, ("sun", OBLIQUE),
-                                 n_per_face=6)
+                                 n_per_face=6, blocker_source=tri_src)
     assert n_ok > 300 and bad == 0
     assert set(res.source_face.tolist()) == set(range(sc.n_faces))
     A = res.face_areas()
@@ -275,3 +276,21 @@ def test_progress_and_cancel():
 
     with pytest.raises(Cancelled):
         compute_shadows(sc, Sun(OBLIQUE), progress=stop)
+
+
+def test_demo_scene_with_subdivided_suzanne():
+    """The demo's scene as Blender evaluates it (Suzanne subdivided: non-planar quads, faces lit at
+    grazing angles): checked against fan triangles of the input, a face never shadowing itself."""
+    import os
+
+    z = np.load(os.path.join(os.path.dirname(__file__), "data", "suzanne_scene.npz"))
+    sc = Scene(z["V"], z["off"], z["cv"])
+    res = compute_shadows(sc, Sun(tuple(z["sun"])))
+    tris, tface, _ = sc.triangles
+    T3 = sc.corner_verts[tris]
+    n, bad, _ = check_shadows(sc.vertices, np.arange(0, 3 * len(T3) + 1, 3), T3.ravel(), res,
+                              ("sun", z["sun"]), n_per_face=3, margin=2e-3, blocker_source=tface)
+    # known defect (README): a face lit at cos < 0.07 can miss a small shadow patch; one point in
+    # about 9,400 disagrees here. Fail if that grows.
+    assert n > 8000 and bad <= 1, (n, bad)
+    assert set(res.source_face.tolist()) == set(range(sc.n_faces))
