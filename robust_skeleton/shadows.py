@@ -15,7 +15,7 @@ from .intersections import compute_ielements
 from .lights import PointLight, Sun
 from .raycast import Tracer
 from .scene import Scene
-from .skeleton import Skeleton, build_skeleton
+from .skeleton import Skeleton, build_skeleton, edge_sides
 
 DEFAULT_EPS_RELATIVE = 1e-5
 
@@ -123,7 +123,9 @@ def compute_shadows(
         tracer.face_group = back_map[0] if back_map is not None else np.arange(scene.n_faces)
     with timer("intersections"):
         iel = compute_ielements(scene, eps, tracer.tri_ids)
-    sk, segs = build_skeleton(scene, light, eps, tracer, iel, timer)
+    with timer("silhouettes"):
+        sides = edge_sides(scene, light, eps)  # shared by the silhouettes and the graze rules
+    sk, segs = build_skeleton(scene, light, eps, tracer, iel, timer, sides)
     with timer("split"):
         arr = Arrangement(scene, eps)
         o, ax, ay = scene.face_frame
@@ -140,7 +142,8 @@ def compute_shadows(
         graph, verts, cyc, island_faces = _split(arr, sf, q0, q1)
     with timer("classify"):
         regions = _regions(scene, cyc, verts, arr, island_faces)
-        lit_r = _classify(scene, light, eps, tracer, regions, verts, arr)
+        _, pos, neg = sides
+        lit_r = _classify(scene, light, eps, tracer, regions, verts, arr, (pos > 0) & (neg > 0))
     with timer("merge"):
         regions, lit_r = _merge(arr, graph, verts, cyc, regions, lit_r)
     with timer("output"):
@@ -446,7 +449,7 @@ def _sample_points(scene, regions: Regions, verts, arr, K: int = 3):
     return sr, P3
 
 
-def _classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr) -> np.ndarray:
+def _classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr, both) -> np.ndarray:
     """Lit flag per region: shadow rays from sample points; grazing contacts are decided by the
     seed's rules (an edge blocks when its faces lie on both sides, a vertex when its slices cover
     the full circle, a face seen edge-on never blocks)."""
@@ -459,7 +462,7 @@ def _classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr) -
     blocked = tr.solid_face >= 0
     certain = ~tr.unresolved
     if tr.graze_ray.size:
-        gb = _graze_blocks(scene, light, eps, tracer, tr, P)
+        gb = _graze_blocks(scene, light, tr, P, both)
         blocked_g = np.zeros(len(P), bool)
         np.logical_or.at(blocked_g, tr.graze_ray, gb)
         grazed = np.zeros(len(P), bool)
@@ -471,7 +474,7 @@ def _classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr) -
     return vote <= 0
 
 
-def _graze_blocks(scene, light, eps, tracer, tr, P):
+def _graze_blocks(scene, light, tr, P, both):
     """Does each grazing contact block its ray?"""
     tris = scene.triangles[0]
     out = np.zeros(len(tr.graze_ray), bool)
@@ -485,7 +488,6 @@ def _graze_blocks(scene, light, eps, tracer, tr, P):
         fwd = scene.corner_next[c0] == c1
         corner = np.where(fwd, c0, c1)
         we = scene.welded_edge[scene.corner_edge[corner]]
-        both = _both_sides(scene, light, eps)
         out[iedge] = np.where(we >= 0, both[np.maximum(we, 0)], False)
     ivert = tr.graze_class == PR.VERTEX
     if ivert.any():
@@ -495,32 +497,6 @@ def _graze_blocks(scene, light, eps, tracer, tr, P):
         wv = scene.weld[scene.corner_verts[c]]
         out[ivert] = _vertex_blocks(scene, wv, -light.travel(P[tr.graze_ray[ivert]]))
     return out
-
-
-def _both_sides(scene, light, eps):
-    key = ("_both_sides", light.key(), eps)
-    cache = scene.__dict__.setdefault("_cache", {})
-    if key not in cache:
-        we = scene.welded_edge
-        n_we = int(we.max()) + 1
-        ce = we[scene.corner_edge]
-        f = scene.corner_face
-        ok = (ce >= 0) & ~scene.degenerate_face[f]
-        E = scene.edges
-        rep = np.full(n_we, -1)
-        ids = np.flatnonzero(we >= 0)
-        rep[we[ids]] = ids
-        r = rep[ce[ok]]
-        same = scene.weld[scene.corner_verts[ok]] == scene.weld[E[r, 0]]
-        n = scene.face_normals[f[ok]]
-        q = scene.face_centroid[f[ok]]
-        ps = np.sign(light.plane_side(n, q))
-        on = light.edge_on(n, q, scene.face_diameter[f[ok]], eps)
-        side = np.where(on, 0, np.where(same, 1, -1) * ps)
-        pos = np.bincount(ce[ok], weights=side > 0, minlength=n_we)
-        neg = np.bincount(ce[ok], weights=side < 0, minlength=n_we)
-        cache[key] = (pos > 0) & (neg > 0)
-    return cache[key]
 
 
 def _vertex_blocks(scene, wv, dirs):

@@ -78,35 +78,38 @@ class Segments:
 
 
 # ----------------------------------------------------------------- silhouettes
-def silhouette_edges(scene: Scene, light, eps: float) -> tuple[np.ndarray, np.ndarray]:
-    """Representative scene edges that are silhouettes w.r.t. the light, and the side (+1/-1)
-    of the line space that their faces occupy (the other side is free). Uses welded topology;
-    face orientation plays no part (seed 6.2.1)."""
+def edge_sides(scene: Scene, light, eps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per welded edge: its representative scene edge, and how many of its faces lie on the +
+    and on the - side of it, seen from the light (faces seen edge-on count on neither). Uses
+    welded topology; face orientation plays no part (seed 6.2.1)."""
     E = scene.edges
-    V = scene.vertices
     we = scene.welded_edge
     n_we = int(we.max()) + 1 if we.size else 0
-    valid = we >= 0
     # representative original edge of each welded edge
     rep = np.full(n_we, -1, dtype=np.int64)
-    ids = np.flatnonzero(valid)
+    ids = np.flatnonzero(we >= 0)
     rep[we[ids][::-1]] = ids[::-1]
     c = np.arange(len(scene.corner_verts))
-    ce = scene.corner_edge[c]
-    cw = we[ce]
+    cw = we[scene.corner_edge]
     f = scene.corner_face
     ok = (cw >= 0) & ~scene.degenerate_face[f]
-    c, ce, cw, f = c[ok], ce[ok], cw[ok], f[ok]
-    r = rep[cw]
-    same = scene.weld[scene.corner_verts[c]] == scene.weld[E[r, 0]]
-    s_dir = np.where(same, 1, -1)
+    c, cw, f = c[ok], cw[ok], f[ok]
+    same = scene.weld[scene.corner_verts[c]] == scene.weld[E[rep[cw], 0]]
     n = scene.face_normals[f]
     q = scene.face_centroid[f]
-    ps = light.plane_side(n, q)
     edge_on = light.edge_on(n, q, scene.face_diameter[f], eps)
-    side = np.where(edge_on, 0, s_dir * np.sign(ps)).astype(np.int64)
+    side = np.where(edge_on, 0, np.where(same, 1, -1) * np.sign(light.plane_side(n, q)))
     pos = np.bincount(cw, weights=side > 0, minlength=n_we)
     neg = np.bincount(cw, weights=side < 0, minlength=n_we)
+    return rep, pos, neg
+
+
+def silhouette_edges(scene: Scene, light, eps: float, sides=None) -> tuple[np.ndarray, np.ndarray]:
+    """Representative scene edges that are silhouettes w.r.t. the light (their faces all lie on one
+    side), and the side (+1/-1) that their faces occupy (the other side is free)."""
+    E = scene.edges
+    V = scene.vertices
+    rep, pos, neg = sides if sides is not None else edge_sides(scene, light, eps)
     sil = (pos > 0) ^ (neg > 0)
     wsil = np.flatnonzero(sil & (rep >= 0))
     reps = rep[wsil]
@@ -172,7 +175,7 @@ class _ChartGrid:
         return U.unique_pairs(a, b)
 
 
-def _crossings(scene, light, sil, occ, gp0, gp1, gid, eps, chunk=4000):
+def _crossings(scene, light, sil, gp0, gp1, gid, eps, chunk=4000):
     """Parameters along silhouette edges where any edge or i-edge crosses them as seen from the
     light (light + E + E nodes), including edges running along them within eps. Works through the
     silhouette edges in chunks to bound memory."""
@@ -229,13 +232,13 @@ def _crossings_chunk(scene, light, grid, sil_all, gp0, gp1, gid, eps, part):
 
 
 def build_skeleton(
-    scene: Scene, light, eps: float, tracer: Tracer, iel: IElements, timer
+    scene: Scene, light, eps: float, tracer: Tracer, iel: IElements, timer, sides=None
 ) -> tuple[Skeleton, Segments]:
     """Silhouettes, nodes, arcs, blockers and the resulting boundary segments."""
     V = scene.vertices
     E = scene.edges
     with timer("silhouettes"):
-        sil, occ = silhouette_edges(scene, light, eps)
+        sil, occ = silhouette_edges(scene, light, eps, sides)
     ns = len(sil)
     with timer("nodes"):
         # every distinct geometric edge, plus the i-edges, may cross a silhouette edge
@@ -245,7 +248,7 @@ def build_skeleton(
         gp0 = np.concatenate([V[E[reps_all, 0]], iel.edge_p0])
         gp1 = np.concatenate([V[E[reps_all, 1]], iel.edge_p1])
         gid = np.concatenate([reps_all, -1 - np.arange(len(iel.edge_p0))])
-        ce, ct, co, n_pairs = _crossings(scene, light, sil, occ, gp0, gp1, gid, eps)
+        ce, ct, co, n_pairs = _crossings(scene, light, sil, gp0, gp1, gid, eps)
         # i-vertices on silhouette edges
         pos_of_edge = np.full(len(E), -1, dtype=np.int64)
         pos_of_edge[sil] = np.arange(ns)

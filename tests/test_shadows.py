@@ -294,3 +294,14 @@ def test_demo_scene_with_subdivided_suzanne():
     # about 9,400 disagrees here. Fail if that grows.
     assert n > 8000 and bad <= 1, (n, bad)
     assert set(res.source_face.tolist()) == set(range(sc.n_faces))
+
+
+def test_one_scene_two_suns_same_as_fresh_scenes():
+    """Nothing computed for one light leaks into a later call with another light on the same Scene."""
+    b = Builder().grid(-4, -4, 4, 4, 4, 4).box((-1, -1, 0.5), (1, 1, 1.5)).icosphere((2.5, 2.5, 1), 0.7, 1)
+    V, F = b.arrays()
+    sc = Scene.from_polygons(V, F)
+    compute_shadows(sc, Sun(OBLIQUE))
+    again = compute_shadows(sc, Sun(DIAG_SUN))
+    fresh = compute_shadows(Scene.from_polygons(V, F), Sun(DIAG_SUN))
+    assert np.array_equal(again.lit, fresh.lit) and np.array_equal(again.corner_verts, fresh.corner_verts)
