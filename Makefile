@@ -1,37 +1,64 @@
-# Exact Shadows: one command per job. Each creates .venv (Python 3.11) with the pinned versions.
-PY ?= python3.11
-VENV ?= .venv
-VPY := $(VENV)/bin/python
-STAMP := $(VENV)/.installed
+# Exact Shadows: one command per job. Two Python columns, each in its own venv with the versions
+# pinned in requirements.txt: py311 (.venv: numpy 1.26, bpy 5.0.1 = Blender 4.2-5.0) and
+# py313 (.venv-py313: numpy 2.3, bpy 5.2.4 = Blender 5.1-5.2). `make test` runs both.
+PY311 ?= $(shell scripts/find_python.sh 3.11)
+PY313 ?= $(shell scripts/find_python.sh 3.13)
+# demo, bench and extension run in one column: make demo COLUMN=py313 on a machine with 3.13 only
+COLUMN ?= py311
 
-.PHONY: test demo bench lint clean extension
+VENV_py311 := .venv
+VENV_py313 := .venv-py313
+PY_py311 = $(PY311)
+PY_py313 = $(PY313)
+VPY = $(VENV_$(COLUMN))/bin/python
+RUFF_PATHS := robust_skeleton operators ui scripts tests bench __init__.py
 
-$(STAMP): requirements.txt
-	@command -v $(PY) >/dev/null 2>&1 || { echo "need $(PY) on PATH (or make PY=/path/to/python3.11)"; exit 1; }
-	$(PY) -m venv $(VENV)
-	$(VPY) -m pip install --quiet --upgrade pip
-	$(VPY) -m pip install --quiet -r requirements.txt
-	touch $(STAMP)
+.PHONY: test test-py311 test-py313 column-py311 column-py313 matrix-all matrix-py311 matrix-py313 \
+	demo bench lint clean extension
 
-## test: lint, then the whole test suite
-test: $(STAMP)
-	$(VPY) -m ruff check robust_skeleton operators ui scripts tests bench __init__.py
-	$(VPY) -m pytest
+# the venv of a column: $(VENV_<column>)/.installed
+.venv/.installed: requirements.txt
+	@scripts/make_venv.sh "$(PY311)" 3.11 .venv py311
+.venv-py313/.installed: requirements.txt
+	@scripts/make_venv.sh "$(PY313)" 3.13 .venv-py313 py313
+
+## test: the whole matrix: lint and every test in both columns, then the cross-column tests
+test: column-py311 column-py313 matrix-all
+
+## test-py311 / test-py313: one column only (a machine with one Python): its tests, and the
+## cross-column tests with that Python alone
+test-py311: column-py311 matrix-py311
+test-py313: column-py313 matrix-py313
+
+column-py311: .venv/.installed
+	$(VENV_py311)/bin/python -m ruff check $(RUFF_PATHS)
+	$(VENV_py311)/bin/python -m pytest -m "not matrix"
+column-py313: .venv-py313/.installed
+	$(VENV_py313)/bin/python -m ruff check $(RUFF_PATHS)
+	$(VENV_py313)/bin/python -m pytest -m "not matrix"
+
+matrix-all: .venv/.installed .venv-py313/.installed
+	EXACT_SHADOWS_PYTHONS="$(VENV_py311)/bin/python $(VENV_py313)/bin/python" \
+		$(VENV_py311)/bin/python -m pytest -m matrix
+matrix-py311: .venv/.installed
+	EXACT_SHADOWS_PYTHONS="$(VENV_py311)/bin/python" $(VENV_py311)/bin/python -m pytest -m matrix
+matrix-py313: .venv-py313/.installed
+	EXACT_SHADOWS_PYTHONS="$(VENV_py313)/bin/python" $(VENV_py313)/bin/python -m pytest -m matrix
 
 ## demo: the main job, headless, on the built-in demo scene: out/demo.blend, out/demo.png, summary
-demo: $(STAMP)
+demo: $(VENV_$(COLUMN))/.installed
 	$(VPY) scripts/demo.py --out out
 
 ## bench: benchmark table (needs ../shared/meshes for the bunny field)
-bench: $(STAMP)
+bench: $(VENV_$(COLUMN))/.installed
 	$(VPY) bench/bench.py
 
-lint: $(STAMP)
-	$(VPY) -m ruff check robust_skeleton operators ui scripts tests bench __init__.py
+lint: $(VENV_$(COLUMN))/.installed
+	$(VPY) -m ruff check $(RUFF_PATHS)
 
 clean:
-	rm -rf $(VENV) out .pytest_cache
+	rm -rf .venv .venv-py313 out .pytest_cache
 
-## extension: per-platform zips in dist/ with the embreex and manifold3d wheels, built by blender_ext.py
-extension: $(STAMP)
+## extension: per-platform zips in dist/ with the cp311 and cp313 wheels of embreex and manifold3d
+extension: $(VENV_$(COLUMN))/.installed
 	$(VPY) scripts/build_extension.py --wheels --out dist

@@ -3,9 +3,11 @@
     python scripts/build_extension.py --out dist                 # zip without bundled wheels
     python scripts/build_extension.py --out dist --wheels        # per-platform zips with wheels
 
-With --wheels, the cp311 wheels of embreex and manifold3d (versions from requirements.txt) are
-downloaded for linux-x64, windows-x64, macos-arm64 and macos-x64 where PyPI has them; numpy comes
-with Blender and is never bundled. The manifest is validated before building.
+With --wheels, the cp311 and cp313 wheels of embreex and manifold3d (versions from requirements.txt)
+are downloaded for linux-x64, windows-x64, macos-arm64 and macos-x64, so that each platform's zip
+installs on Blender 4.2 to 5.0 (Python 3.11) and 5.1 to 5.2 (Python 3.13): Blender picks the wheels
+of its own Python. A missing wheel is an error. numpy comes with Blender and is never bundled. The
+manifest is validated before building.
 """
 
 from __future__ import annotations
@@ -20,12 +22,17 @@ import sys
 import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+# Blender platform -> the wheel platform tags pip may pick from (best first is pip's business)
 PLATFORMS = {
-    "linux-x64": ["manylinux_2_28_x86_64", "manylinux_2_17_x86_64", "manylinux2014_x86_64"],
+    "linux-x64": ["manylinux_2_28_x86_64", "manylinux_2_27_x86_64", "manylinux_2_17_x86_64",
+                  "manylinux2014_x86_64"],
     "windows-x64": ["win_amd64"],
-    "macos-arm64": ["macosx_11_0_arm64", "macosx_12_0_arm64", "macosx_13_0_arm64", "macosx_14_0_arm64"],
-    "macos-x64": ["macosx_10_9_x86_64", "macosx_10_14_x86_64", "macosx_11_0_x86_64", "macosx_13_0_x86_64"],
+    "macos-arm64": [f"macosx_{v}_0_arm64" for v in (11, 12, 13, 14, 15)],
+    "macos-x64": [f"macosx_10_{v}_x86_64" for v in (9, 13, 14, 15)]
+                 + [f"macosx_{v}_0_x86_64" for v in (11, 12, 13, 14, 15)],
 }
+# Blender 4.2 LTS to 5.0 run Python 3.11; Blender 5.1 and 5.2 run Python 3.13
+PYTHONS = ("3.11", "3.13")
 BUNDLED = ("embreex", "manifold3d")
 
 
@@ -52,35 +59,45 @@ def pinned() -> dict:
     return out
 
 
-def download_wheels(dest: str, platforms) -> dict:
-    """cp311 wheels per platform; returns {platform: [wheel paths]}."""
+def download_wheels(dest: str, platforms, pythons=PYTHONS) -> dict:
+    """The wheels of BUNDLED for every platform and Python version: {platform: [wheel paths]}.
+
+    Raises SystemExit naming the package, platform and Python when PyPI has no such wheel: a zip
+    that silently lacks a Python version would refuse to install on that Blender."""
     pins = pinned()
     got = {}
     for plat in platforms:
+        if plat not in PLATFORMS:
+            raise SystemExit(f"unknown platform {plat!r}; known: {', '.join(PLATFORMS)}")
         got[plat] = []
-        for pkg in BUNDLED:
-            ok = False
-            for tag in PLATFORMS[plat]:
-                r = subprocess.run(
-                    [sys.executable, "-m", "pip", "download", "--quiet", "--no-deps",
-                     "--only-binary=:all:", "--python-version", "3.11", "--implementation", "cp",
-                     "--platform", tag, "-d", dest, f"{pkg}=={pins[pkg]}"],
-                    capture_output=True, text=True,
-                )
-                if r.returncode == 0:
-                    ok = True
-                    break
-            if not ok:
-                print(f"note: no cp311 wheel of {pkg}=={pins[pkg]} for {plat} on PyPI; skipping {plat}")
-                got[plat] = None
-                break
-        if got[plat] is not None:
-            name = {"linux-x64": "linux", "windows-x64": "win", "macos-arm64": "arm64",
-                    "macos-x64": "x86_64"}[plat]
-            got[plat] = sorted(w for w in glob.glob(os.path.join(dest, "*.whl"))
-                               if any(w.split(os.sep)[-1].startswith(p) for p in BUNDLED) and name in w
-                               and (plat != "macos-x64" or "macosx" in w))
-    return {k: v for k, v in got.items() if v}
+        for pyv in pythons:
+            for pkg in BUNDLED:
+                d = os.path.join(dest, plat, pyv, pkg)
+                os.makedirs(d, exist_ok=True)
+                cmd = [sys.executable, "-m", "pip", "download", "--quiet", "--no-deps", "--only-binary=:all:",
+                       "--python-version", pyv, "--implementation", "cp", "-d", d, f"{pkg}=={pins[pkg]}"]
+                for tag in PLATFORMS[plat]:
+                    cmd += ["--platform", tag]
+                r = subprocess.run(cmd, capture_output=True, text=True)
+                whl = glob.glob(os.path.join(d, "*.whl"))
+                if r.returncode != 0 or len(whl) != 1:
+                    raise SystemExit(f"no wheel of {pkg}=={pins[pkg]} for {plat}, Python {pyv} on PyPI:\n"
+                                     + (r.stderr.strip() or r.stdout.strip()))
+                got[plat].append(whl[0])
+    return got
+
+
+def python_versions(wheels: list[str]) -> list[str]:
+    """The Python versions Blender derives from the bundled wheels (its own python_versions_from_wheels)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("blender_ext", blender_ext())
+    be = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(be)
+    vs = be.python_versions_from_wheels([os.path.basename(w) for w in wheels])
+    if isinstance(vs, str):
+        raise SystemExit(f"Blender cannot read the wheels' Python versions: {vs}")
+    return [".".join(map(str, v)) for v in sorted(vs)]
 
 
 def stage(wheels: list[str] | None, platforms: list[str] | None) -> str:
@@ -111,13 +128,16 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=os.path.join(ROOT, "dist"))
     ap.add_argument("--wheels", action="store_true", help="bundle per-platform wheels (downloads them)")
     ap.add_argument("--platforms", default=",".join(PLATFORMS))
+    ap.add_argument("--pythons", default=",".join(PYTHONS), help="Python versions to bundle wheels for")
     a = ap.parse_args(argv)
     os.makedirs(a.out, exist_ok=True)
     be = blender_ext()
     if a.wheels:
         wdir = tempfile.mkdtemp(prefix="exact_shadows_wheels_")
-        per = download_wheels(wdir, a.platforms.split(","))
+        per = download_wheels(wdir, a.platforms.split(","), a.pythons.split(","))
         allw = sorted({w for ws in per.values() for w in ws})
+        for plat, ws in per.items():
+            print(f"{plat}: Python {', '.join(python_versions(ws))}: " + ", ".join(map(os.path.basename, ws)))
         src = stage(allw, sorted(per))
         cmd = [sys.executable, be, "build", "--source-dir", src, "--output-dir", a.out, "--split-platforms"]
     else:
@@ -133,6 +153,8 @@ def main(argv=None) -> int:
         print(r.stderr, file=sys.stderr)
         return r.returncode
     shutil.rmtree(src, ignore_errors=True)
+    if a.wheels:
+        shutil.rmtree(wdir, ignore_errors=True)
     for z in sorted(glob.glob(os.path.join(a.out, "*.zip"))):
         print(f"built {z}")
     return 0

@@ -47,6 +47,16 @@ class Builder:
             return self
         return self.add(v, f)
 
+    def random_boxes(self, rng, n, half=8.0):
+        """n boxes of random size at random places in [-half, half]^2, from 0.3 below the ground
+        to 2 above; about 30 % of them as soups."""
+        for _ in range(n):
+            c = rng.uniform(-half, half, 2)
+            s = rng.uniform(0.3, 1.5, 3)
+            z0 = rng.uniform(-0.3, 2.0)
+            self.box((c[0], c[1], z0), (c[0] + s[0], c[1] + s[1], z0 + s[2]), soup=bool(rng.random() < 0.3))
+        return self
+
     def icosphere(self, center, r, sub=1):
         t = (1 + 5**0.5) / 2
         v = [[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t], [0, -1, -t],

@@ -177,12 +177,7 @@ def test_oracle_catches_wrong_flags_and_missing_splits():
 @pytest.mark.parametrize("seed", [0, 1])
 def test_large_random_scene(seed):
     rng = np.random.default_rng(seed)
-    b = Builder().grid(-10, -10, 10, 10, 20, 20, tri=True)
-    for _ in range(60):
-        c = rng.uniform(-8, 8, 2)
-        s = rng.uniform(0.3, 1.5, 3)
-        z0 = rng.uniform(-0.3, 2.0)
-        b.box((c[0], c[1], z0), (c[0] + s[0], c[1] + s[1], z0 + s[2]), soup=bool(rng.random() < 0.3))
+    b = Builder().grid(-10, -10, 10, 10, 20, 20, tri=True).random_boxes(rng, 60)
     for _ in range(200):
         p = rng.uniform(-8, 8, 3) * [1, 1, 0.3] + [0, 0, 2.5]
         b.add([p, p + rng.normal(0, 0.6, 3), p + rng.normal(0, 0.6, 3)], [[0, 1, 2]])
