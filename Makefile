@@ -13,7 +13,7 @@ PY_py313 = $(PY313)
 VPY = $(VENV_$(COLUMN))/bin/python
 RUFF_PATHS := robust_skeleton operators ui scripts tests bench __init__.py
 
-.PHONY: test test-py311 test-py313 column-py311 column-py313 matrix-all matrix-py311 matrix-py313 \
+.PHONY: fuzz test test-py311 test-py313 column-py311 column-py313 matrix-all matrix-py311 matrix-py313 \
 	demo bench lint clean extension
 
 # the venv of a column: $(VENV_<column>)/.installed
@@ -45,6 +45,15 @@ matrix-py311: .venv/.installed
 matrix-py313: .venv-py313/.installed
 	EXACT_SHADOWS_PYTHONS="$(VENV_py313)/bin/python" $(VENV_py313)/bin/python -m pytest -m matrix
 
+## fuzz: the exactness fuzzer at length (tests/test_fuzz.py; make test runs 60 examples of it)
+FUZZ_EXAMPLES ?= 5000
+FUZZ_SEED ?= $(shell date +%s)
+fuzz: $(VENV_$(COLUMN))/.installed
+	@echo "fuzz: $(FUZZ_EXAMPLES) examples, seed $(FUZZ_SEED) (failing scenes also go to out/fuzz_failures/)"
+	HYPOTHESIS_PROFILE=fuzz FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) FUZZ_FAILURES=out/fuzz_failures \
+		$(VPY) -m pytest -q tests/test_fuzz.py -k scenes_are_exact -p no:cacheprovider \
+		--hypothesis-seed=$(FUZZ_SEED) --hypothesis-show-statistics
+
 ## demo: the main job, headless, on the built-in demo scene: out/demo.blend, out/demo.png, summary
 demo: $(VENV_$(COLUMN))/.installed
 	$(VPY) scripts/demo.py --out out
@@ -57,7 +66,7 @@ lint: $(VENV_$(COLUMN))/.installed
 	$(VPY) -m ruff check $(RUFF_PATHS)
 
 clean:
-	rm -rf .venv .venv-py313 out .pytest_cache
+	rm -rf .venv .venv-py313 out .pytest_cache .hypothesis
 
 ## extension: per-platform zips in dist/ with the cp311 and cp313 wheels of embreex and manifold3d
 extension: $(VENV_$(COLUMN))/.installed

@@ -149,3 +149,33 @@ def segment_cells_2d(
     ix = np.repeat(lo[:, 0], cnt) + r % nxr
     iy = np.repeat(lo[:, 1], cnt) + r // nxr
     return s, ix, iy
+
+
+GRID_M = np.int64(1 << 20)  # cell coordinate range per axis in packed 3-D grid keys
+
+
+def box_cells(
+    lo: np.ndarray, hi: np.ndarray, per_item: int = 24
+) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+    """A uniform 3-D grid for axis-aligned boxes (lo, hi): (item, packed cell key) per covered
+    cell, the cell size and the grid's base corner. The cell starts at twice the median box
+    extent and grows until about ``per_item`` cells per box suffice."""
+    ext = np.max(hi - lo, axis=1)
+    h = max(2.0 * float(np.median(ext)), 1e-300)
+    budget = per_item * len(lo) + 1000
+    base = lo.min(0)
+    for _ in range(40):
+        il = np.floor((lo - base) / h).astype(np.int64)
+        ih = np.floor((hi - base) / h).astype(np.int64)
+        cnt = np.prod(ih - il + 1, axis=1)
+        if cnt.sum() <= budget and ih.max() < GRID_M:
+            break
+        h *= 1.6
+    n = ih - il + 1
+    item = np.repeat(np.arange(len(lo)), cnt)
+    r = ragged_arange(cnt)
+    nx, ny = np.repeat(n[:, 0], cnt), np.repeat(n[:, 1], cnt)
+    cx = np.repeat(il[:, 0], cnt) + r % nx
+    cy = np.repeat(il[:, 1], cnt) + (r // nx) % ny
+    cz = np.repeat(il[:, 2], cnt) + r // (nx * ny)
+    return item, (cx * GRID_M + cy) * GRID_M + cz, h, base

@@ -220,11 +220,16 @@ class Arrangement:
         rec_item += [ci, ci]
         rec_t += [np.zeros(nc), np.ones(nc)]
         rec_pid += [np.arange(nc), nc + np.arange(nc)]
-        rec_item = np.concatenate(rec_item)
-        rec_t = np.concatenate(rec_t)
-        rec_pid = np.concatenate(rec_pid)
         pt_face = np.concatenate(pt_face)
         pt_xy = np.concatenate(pt_xy)
+        # every point within eps of its face's boundary lies on it: crossings with constraints
+        # that run along the boundary, and end points no boundary item met in the broad phase
+        free = np.r_[np.arange(n_pts0), np.arange(n_pts0 + nb, n_pts)]
+        bi, bt, bp = self._on_boundary(faces, k, free, pt_face[free], pt_xy[free], c2d[bc],
+                                       c2d[sc.corner_next[bc]])
+        rec_item = np.concatenate(rec_item + [bi])
+        rec_t = np.concatenate(rec_t + [bt])
+        rec_pid = np.concatenate(rec_pid + [bp])
         # ---- boundary splits: global per scene edge, shared by every face using that edge
         onb = is_b[rec_item]
         bcorner = bc[rec_item[onb]]
@@ -318,6 +323,22 @@ class Arrangement:
         sel = order[firstg]
         graph = Graph(gface[sel], lo_[sel], hi_[sel], gcon[sel])
         return graph, verts
+
+    def _on_boundary(self, faces, k, pid, face, xy, a, b):
+        """(boundary item, parameter, point id) for the points within eps of a boundary item of
+        their face; boundary items are the corners of ``faces`` in order (k corners each)."""
+        eps = self.eps
+        start = np.cumsum(k) - k
+        fpos = np.searchsorted(faces, face)
+        kk = k[fpos]
+        rep = np.repeat(np.arange(len(pid)), kk)
+        item = start[fpos].repeat(kk) + U.ragged_arange(kk)
+        ab = b[item] - a[item]
+        L2 = np.maximum(U.rowdot(ab, ab), 1e-300)
+        t = np.clip(U.rowdot(xy[rep] - a[item], ab) / L2, 0, 1)
+        d = np.linalg.norm(a[item] + ab * t[:, None] - xy[rep], axis=1)
+        ok = d <= eps
+        return item[ok], t[ok], pid[rep[ok]]
 
     # -------------------------------------------------------------- cycles
     def cycles(self, graph: Graph, verts: Vertices) -> Cycles:

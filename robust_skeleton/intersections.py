@@ -25,26 +25,7 @@ class IElements:
 def _grid_pairs(tv: np.ndarray, ids: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
     lo = tv[ids].min(1) - eps
     hi = tv[ids].max(1) + eps
-    ext = np.max(hi - lo, axis=1)
-    h = max(2.0 * float(np.median(ext)), 1e-300)
-    budget = 24 * len(ids) + 1000
-    for _ in range(12):
-        base = lo.min(0)
-        il = np.floor((lo - base) / h).astype(np.int64)
-        ih = np.floor((hi - base) / h).astype(np.int64)
-        cnt = np.prod(ih - il + 1, axis=1)
-        if cnt.sum() <= budget:
-            break
-        h *= 1.6
-    n = ih - il + 1
-    item = np.repeat(np.arange(len(ids)), cnt)
-    r = U.ragged_arange(cnt)
-    nx, ny = np.repeat(n[:, 0], cnt), np.repeat(n[:, 1], cnt)
-    cx = np.repeat(il[:, 0], cnt) + r % nx
-    cy = np.repeat(il[:, 1], cnt) + (r // nx) % ny
-    cz = np.repeat(il[:, 2], cnt) + r // (nx * ny)
-    M = np.int64(1 << 20)
-    key = (cx * M + cy) * M + cz
+    item, key, _, _ = U.box_cells(lo, hi)
     a, b = U.pairs_in_groups(key, item)
     # bounding boxes must overlap
     ok = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
@@ -67,19 +48,32 @@ def _cross_points(T: np.ndarray, n: np.ndarray, q: np.ndarray, eps: float):
     return d, pts, valid, alpha, cross
 
 
+def _edge_of_corners(two: np.ndarray) -> np.ndarray:
+    """Triangle edge index k (corner k to k+1) of the edge whose two corners are flagged (m,3)."""
+    return np.where(two[:, 0] & two[:, 1], 0, np.where(two[:, 1] & two[:, 2], 1, 2))
+
+
 def compute_ielements(scene: Scene, eps: float, tri_ids: np.ndarray) -> IElements:
     """All i-edges and i-vertices between non-adjacent, non-coplanar triangles."""
     tris, tface, treal = scene.triangles
     tv = scene.tri_vertices
     a, b = _grid_pairs(tv, tri_ids, eps)
-    # drop pairs in one face or sharing a (welded) vertex: they meet along their common boundary
+    # drop pairs in one face, and pairs that share an edge of both faces (their common boundary);
+    # an edge that is a diagonal inside one face is a contact line across that face (a fin), and
+    # triangles sharing a vertex may still cross beyond it: those stay
     w = scene.weld[scene.corner_verts[tris]]
     keep = tface[a] != tface[b]
-    share = np.zeros(len(a), dtype=bool)
-    for i in range(3):
-        for j in range(3):
-            share |= w[a, i] == w[b, j]
-    keep &= ~share
+    match = np.stack([w[a, i] == w[b, j] for i in range(3) for j in range(3)], axis=1).reshape(-1, 3, 3)
+    nshare = match.sum((1, 2))
+    two = np.flatnonzero(keep & (nshare == 2))
+    if two.size:
+        ia = match[two].any(2)  # corners of a on the shared edge
+        ib = match[two].any(1)
+        ka = _edge_of_corners(ia)
+        kb = _edge_of_corners(ib)
+        common = treal[a[two], ka] & treal[b[two], kb]
+        keep[two[common]] = False
+    keep &= nshare < 3
     a, b = a[keep], b[keep]
     A, B = tv[a], tv[b]
     nA = U.normalize(np.cross(A[:, 1] - A[:, 0], A[:, 2] - A[:, 0]))
@@ -87,8 +81,15 @@ def compute_ielements(scene: Scene, eps: float, tri_ids: np.ndarray) -> IElement
     dA, pA, vA, alA, crA = _cross_points(A, nB, B[:, 0], eps)
     dB, pB, vB, alB, crB = _cross_points(B, nA, A[:, 0], eps)
     coplanar = (dA == 0).all(1) | (dB == 0).all(1)
-    sepA = (dA > 0).all(1) | (dA < 0).all(1)
-    sepB = (dB > 0).all(1) | (dB < 0).all(1)
+
+    def apart(d):
+        # all corners strictly on one side, or one corner on the plane and the others on one side
+        # (the triangles then meet in one point at most)
+        z = (d == 0).sum(1)
+        return (d > 0).all(1) | (d < 0).all(1) | ((z == 1) & (((d >= 0).all(1)) | ((d <= 0).all(1))))
+
+    sepA = apart(dA)
+    sepB = apart(dB)
     cand = ~coplanar & ~sepA & ~sepB & vA.any(1) & vB.any(1)
     idx = np.flatnonzero(cand)
     L = np.cross(nA[idx], nB[idx])

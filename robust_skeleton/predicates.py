@@ -99,6 +99,60 @@ def classify_stab(
     return cls, elem
 
 
+def stab_slices(
+    p: np.ndarray, u: np.ndarray, tri: np.ndarray, cls: np.ndarray, elem: np.ndarray, eps: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Angular slice (start, width) of each triangle that the line (p, u) grazes (seed 5.5.4,
+    5.5.7): the directions, in the plane orthogonal to u, in which moving the line a little
+    sideways makes it pass through the triangle. A half-plane at a grazed edge (class EDGE, elem
+    = edge k from corner k to k+1), the corner's sector at a grazed vertex (VERTEX, elem = corner),
+    nothing for a triangle seen edge-on, and for a triangle smaller than eps (MULTI) its angular
+    extent around the line. Orientation plays no part."""
+    m = len(tri)
+    ax, ay = U.orthonormal_axes(U.normalize(u))
+    rel = tri - p[:, None, :]
+    Q = np.stack([np.einsum("mkj,mj->mk", rel, ax), np.einsum("mkj,mj->mk", rel, ay)], axis=2)
+    r = np.arange(m)
+    k = np.maximum(elem.astype(np.int64), 0)
+    q0, q1, q2 = Q[r, k], Q[r, (k + 1) % 3], Q[r, (k + 2) % 3]
+
+    def ang(v):
+        return np.arctan2(v[:, 1], v[:, 0])
+
+    TWO_PI = 2 * np.pi
+    start = np.zeros(m)
+    width = np.zeros(m)
+    area2 = U.cross2(Q[:, 1] - Q[:, 0], Q[:, 2] - Q[:, 0])
+    scale = np.max(np.linalg.norm(Q - np.roll(Q, 1, axis=1), axis=2), axis=1)
+    flat = np.abs(area2) <= 1e-12 * scale * scale  # seen edge-on: no sideways move enters it
+    # a grazed edge: the half-plane on the triangle's side of the edge
+    e = q1 - q0
+    side = U.cross2(e, q2 - q0)
+    ie = (cls == EDGE) & ~flat
+    start[ie] = np.where(side[ie] > 0, ang(e[ie]), ang(e[ie]) + np.pi)
+    width[ie] = np.pi
+    # a grazed vertex: the sector between its two edges
+    iv = (cls == VERTEX) & ~flat
+    a = Q[r, (k + 2) % 3] - q0
+    b = q1 - q0
+    wab = np.mod(ang(b) - ang(a), TWO_PI)
+    start[iv] = np.where(wab[iv] <= np.pi, ang(a[iv]), ang(b[iv]))
+    width[iv] = np.where(wab[iv] <= np.pi, wab[iv], TWO_PI - wab[iv])
+    # a triangle smaller than eps (or met in its plane but not flat as seen): its extent
+    im = np.flatnonzero((cls == MULTI) & ~flat)
+    if im.size:
+        Qm = Q[im]
+        c = np.stack([U.cross2(Qm[:, j], Qm[:, (j + 1) % 3]) for j in range(3)], axis=1)
+        inside = (c >= 0).all(1) | (c <= 0).all(1)
+        t = np.sort(np.arctan2(Qm[..., 1], Qm[..., 0]), axis=1)
+        gaps = np.stack([t[:, 1] - t[:, 0], t[:, 2] - t[:, 1], t[:, 0] + TWO_PI - t[:, 2]], axis=1)
+        j = np.argmax(gaps, axis=1)
+        rr = np.arange(len(im))
+        start[im] = np.where(inside, 0.0, t[rr, (j + 1) % 3])
+        width[im] = np.where(inside, TWO_PI, TWO_PI - gaps[rr, j])
+    return start, width
+
+
 def slices_cover(
     group: np.ndarray, start: np.ndarray, width: np.ndarray, n_groups: int, tol: float = 1e-9
 ) -> np.ndarray:

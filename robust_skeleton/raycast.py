@@ -9,8 +9,13 @@ import numpy as np
 from embreex import rtcore_scene as rtcs
 from embreex.mesh_construction import TriangleMesh
 
+from . import _util as U
 from . import predicates as P
 from .scene import Scene
+
+# angular gap (radians) below which the slices around a grazed ray count as closed: slices are
+# thick (seed 5.5.7), and a 3 degree gap is far narrower than eps at a few eps from the ray
+FAN_GAP = 0.05
 
 
 @dataclass
@@ -26,6 +31,38 @@ class Trace:
     graze_elem: np.ndarray  # (g,) triangle edge or corner index
     graze_t: np.ndarray
     unresolved: np.ndarray  # (r,) bool: iteration budget exhausted
+
+
+class _TriangleGrid:
+    """Triangles hashed into a uniform 3-D grid: which triangles lie near given points."""
+
+    def __init__(self, tv: np.ndarray, ids: np.ndarray, eps: float):
+        lo = tv[ids].min(1) - eps
+        hi = tv[ids].max(1) + eps
+        item, key, self.h, self.base = U.box_cells(lo, hi, per_item=16)
+        o = np.argsort(key, kind="stable")
+        self.key, self.tri = key[o], ids[item[o]]
+
+    def near(self, P: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
+        """(query index, triangle id) pairs, deduplicated, for triangles whose cells meet the
+        boxes P +- r."""
+        il = np.floor((P - r - self.base) / self.h).astype(np.int64)
+        ih = np.floor((P + r - self.base) / self.h).astype(np.int64)
+        n = ih - il + 1
+        cnt = np.prod(n, axis=1)
+        q = np.repeat(np.arange(len(P)), cnt)
+        k = U.ragged_arange(cnt)
+        nx, ny = n[q, 0], n[q, 1]
+        cx = il[q, 0] + k % nx
+        cy = il[q, 1] + (k // nx) % ny
+        cz = il[q, 2] + k // (nx * ny)
+        key = (cx * U.GRID_M + cy) * U.GRID_M + cz
+        lo = np.searchsorted(self.key, key, side="left")
+        hi = np.searchsorted(self.key, key, side="right")
+        c = hi - lo
+        qq = np.repeat(q, c)
+        tt = self.tri[np.repeat(lo, c) + U.ragged_arange(c)]
+        return U.unique_pairs(qq, tt)
 
 
 class Tracer:
@@ -50,6 +87,14 @@ class Tracer:
             TriangleMesh(self._emb, verts)
         self.n_queries = 0
         self.n_rays = 0
+        self._grid = None
+
+    @property
+    def grid(self) -> _TriangleGrid:
+        """The triangles in a 3-D grid, built on first use (only rays that graze need it)."""
+        if self._grid is None:
+            self._grid = _TriangleGrid(self.tri_v, self.tri_ids, self.eps)
+        return self._grid
 
     def _cast(self, O: np.ndarray, D: np.ndarray, tmax: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One Embree INTERSECT batch: (triangle id or -1, t)."""
@@ -137,3 +182,89 @@ class Tracer:
             cat(gtt, np.float64),
             unresolved,
         )
+
+    def probe(self, O, D, rays, tmin, tmax, ignore=None, group=None) -> tuple[np.ndarray, np.ndarray]:
+        """Where the given rays pass within eps of a surface that Embree need not report: a ray
+        running exactly along an edge or inside a face's plane may get no hit at all. Four
+        copies of each ray, moved eps sideways, are traced; every hit or graze of theirs is an
+        event (ray, t) for :meth:`fan_blocked` to decide."""
+        if len(rays) == 0:
+            z = np.zeros(0, dtype=np.int64)
+            return z, np.zeros(0)
+        tmin = np.broadcast_to(np.asarray(tmin, dtype=np.float64), (len(O),))[rays]
+        tmax = np.broadcast_to(np.asarray(tmax, dtype=np.float64), (len(O),))[rays]
+        ax, ay = U.orthonormal_axes(D[rays])
+        offs = [ax, -ax, ay, -ay]
+        k = len(offs)
+        Oo = np.concatenate([O[rays] + self.eps * o for o in offs])
+        Dd = np.tile(D[rays], (k, 1))
+        ign = None if ignore is None else np.tile(ignore[rays], k)
+        tr = self.trace(Oo, Dd, np.tile(tmin, k), np.tile(tmax, k), ignore=ign, group=group)
+        hit = np.flatnonzero(tr.solid_face >= 0)
+        ev = np.concatenate([hit, tr.graze_ray]) % len(rays)
+        et = np.concatenate([tr.solid_t[hit], tr.graze_t])
+        return rays[ev], et
+
+    def fan_blocked(self, O, D, gray, gt, tmin, tmax, ignore=None, group=None) -> np.ndarray:
+        """Blocker fan (seed 5.5.7): rays that no face blocks outright but that graze edges,
+        vertices or faces seen edge-on, at events (ray ``gray[i]``, parameter ``gt[i]``). Every
+        triangle within eps of each event's point is gathered (whatever the topology: soups,
+        T-junctions and contacts included); each one's slice, the directions in which moving the
+        ray sideways would make it pass through that triangle, is taken seen along the ray, and
+        the ray is blocked when the slices of all of its events together close the full circle.
+        Returns a bool per ray."""
+        r = len(O)
+        out = np.zeros(r, bool)
+        if len(gray) == 0:
+            return out
+        eps = self.eps
+        tmin = np.broadcast_to(np.asarray(tmin, dtype=np.float64), (r,))
+        tmax = np.broadcast_to(np.asarray(tmax, dtype=np.float64), (r,))
+        X = O[gray] + D[gray] * gt[:, None]
+        q, tri = self.grid.near(X, 2 * eps)
+        ray, tri = U.unique_pairs(gray[q], tri)
+        if ignore is not None:
+            f = self.tri_face[tri]
+            keep = (group[f] if group is not None else f) != ignore[ray]
+            ray, tri = ray[keep], tri[keep]
+        T = self.tri_v[tri]
+        # the triangle must be met on the part of the ray that is traced: where the line crosses
+        # its plane, or, for a triangle seen (almost) edge-on, somewhere along its extent
+        n = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
+        den = U.rowdot(n, D[ray])
+        diam = np.max(np.linalg.norm(T - np.roll(T, 1, axis=1), axis=2), axis=1)
+        steep = np.abs(den) * diam > eps * np.linalg.norm(n, axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tp = U.rowdot(n, T[:, 0] - O[ray]) / den
+        tt = np.einsum("mkj,mj->mk", T - O[ray, None, :], D[ray])
+        keep = np.where(steep, (tp >= tmin[ray]) & (tp <= tmax[ray]),
+                        (tt.max(1) >= tmin[ray]) & (tt.min(1) <= tmax[ray]))
+        ray, tri, T = ray[keep], tri[keep], T[keep]
+        cls, elem = P.classify_stab(O[ray], D[ray], T, self.tri_real[tri], eps)
+        out[ray[cls == P.FULL]] = True
+        g = (cls == P.EDGE) | (cls == P.VERTEX) | (cls == P.MULTI)
+        ray, T, cls, elem = ray[g], T[g], cls[g], elem[g]
+        start, width = P.stab_slices(O[ray], D[ray], T, cls, elem, eps)
+        ok = width > 0
+        uniq, grp = np.unique(ray[ok], return_inverse=True)
+        cov = P.slices_cover(grp.ravel(), start[ok], width[ok], len(uniq), tol=FAN_GAP)
+        out[uniq[cov]] = True
+        return out
+
+    def faces_at(self, O, D, rays: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every face that the line of ray ``rays[i]`` meets within eps of its point at ``t[i]``:
+        (event index, face) pairs. Embree reports one triangle per hit; coincident faces (a box's
+        top under a coplanar slab, overlapping windows) and the other faces at an edge or corner
+        are met at the same point and must all be found."""
+        z = np.zeros(0, dtype=np.int64)
+        if len(rays) == 0 or self.empty:
+            return z, z
+        X = O[rays] + D[rays] * t[:, None]
+        q, tri = self.grid.near(X, 2 * self.eps)
+        T = self.tri_v[tri]
+        n = U.normalize(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]))
+        near = np.abs(U.rowdot(X[q] - T[:, 0], n)) <= 2 * self.eps
+        q, tri, T = q[near], tri[near], T[near]
+        cls, _ = P.classify_stab(O[rays[q]], D[rays[q]], T, self.tri_real[tri], self.eps)
+        ok = cls != P.MISS
+        return U.unique_pairs(q[ok], self.tri_face[tri[ok]])

@@ -9,7 +9,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _util as U
-from . import predicates as PR
 from .arrangement import Arrangement, Cycles, Graph, Vertices, pt_xy_of
 from .intersections import compute_ielements
 from .lights import PointLight, Sun
@@ -18,6 +17,8 @@ from .scene import Scene
 from .skeleton import Skeleton, build_skeleton, edge_sides
 
 DEFAULT_EPS_RELATIVE = 1e-5
+# weight of a shadow ray that passes within eps of a surface, against 1 for a certain ray
+GRAZE_VOTE = 1e-3
 
 
 @dataclass
@@ -120,11 +121,10 @@ def compute_shadows(
         user_scene = scene
         scene, back_map = _planarize(scene, eps)
         tracer = Tracer(scene, eps)
-        tracer.face_group = back_map[0] if back_map is not None else np.arange(scene.n_faces)
     with timer("intersections"):
         iel = compute_ielements(scene, eps, tracer.tri_ids)
     with timer("silhouettes"):
-        sides = edge_sides(scene, light, eps)  # shared by the silhouettes and the graze rules
+        sides = edge_sides(scene, light, eps)
     sk, segs = build_skeleton(scene, light, eps, tracer, iel, timer, sides)
     with timer("split"):
         arr = Arrangement(scene, eps)
@@ -142,8 +142,7 @@ def compute_shadows(
         graph, verts, cyc, island_faces = _split(arr, sf, q0, q1)
     with timer("classify"):
         regions = _regions(scene, cyc, verts, arr, island_faces)
-        _, pos, neg = sides
-        lit_r = _classify(scene, light, eps, tracer, regions, verts, arr, (pos > 0) & (neg > 0))
+        lit_r = _classify(scene, light, eps, tracer, regions, verts, arr)
     with timer("merge"):
         regions, lit_r = _merge(arr, graph, verts, cyc, regions, lit_r)
     with timer("output"):
@@ -403,9 +402,10 @@ def _region_xy(scene, regions: Regions, verts, arr):
     return rf, pt_xy_of(verts, scene, rf, regions.vids, arr.c2d)
 
 
-def _sample_points(scene, regions: Regions, verts, arr, K: int = 3):
-    """K points strictly inside each region: from the midpoints of its longest edges, half-way
-    to the nearest boundary crossing along the inward normal."""
+def _sample_points(scene, regions: Regions, verts, arr, ranks=(0, 3), fracs=(0.5,), only=None):
+    """Points strictly inside each region (or each region flagged in ``only``): from the
+    midpoints of its edges of length rank ranks[0] .. ranks[1] - 1 (longest first), a fraction
+    ``fracs`` of the way to the nearest boundary crossing along the inward normal."""
     rf, xy = _region_xy(scene, regions, verts, arr)
     n = np.diff(regions.offsets)
     ridx = np.repeat(np.arange(len(n)), n)
@@ -420,7 +420,11 @@ def _sample_points(scene, regions: Regions, verts, arr, K: int = 3):
     pos = np.arange(len(o)) - np.repeat(regions.offsets[:-1], n)
     rank = np.empty(len(o), dtype=np.int64)
     rank[o] = pos
-    pick = np.flatnonzero(rank < K)
+    sel = (rank >= ranks[0]) & (rank < ranks[1])
+    if only is not None:
+        sel &= only[ridx]
+    pick = np.tile(np.flatnonzero(sel), len(fracs))
+    frac = np.repeat(np.asarray(fracs, dtype=np.float64), int(sel.sum()))
     sr = ridx[pick]
     m = xy[pick] + 0.5 * e[pick]
     nin = np.stack([-e[pick, 1], e[pick, 0]], axis=1) / np.maximum(L[pick], 1e-300)[:, None]
@@ -442,82 +446,52 @@ def _sample_points(scene, regions: Regions, verts, arr, K: int = 3):
     tmin = np.full(len(pick), np.inf)
     np.minimum.at(tmin, s_rep[hit], t[hit])
     tmin = np.where(np.isfinite(tmin), tmin, L[pick])
-    pts = m + nin * (0.5 * tmin)[:, None]
+    pts = m + nin * (frac * tmin)[:, None]
     f = regions.face[sr]
     o3, ax, ay = scene.face_frame
     P3 = o3[f] + ax[f] * pts[:, :1] + ay[f] * pts[:, 1:]
     return sr, P3
 
 
-def _classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr, both) -> np.ndarray:
-    """Lit flag per region: shadow rays from sample points; grazing contacts are decided by the
-    seed's rules (an edge blocks when its faces lie on both sides, a vertex when its slices cover
-    the full circle, a face seen edge-on never blocks)."""
+def _classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr) -> np.ndarray:
+    """Lit flag per region, by a vote of shadow rays from points inside it. A ray is certain when
+    it passes farther than eps from every surface it does not cross; the others are decided by
+    the blocker fan and count far less. Regions where no ray was certain get a second, denser
+    set of points, so that a region is not flagged by rays that all graze a boundary."""
     sr, P = _sample_points(scene, regions, verts, arr)
-    D = -light.travel(P)
-    tmax = light.distance(P) - eps  # surfaces within eps of a lamp do not block it
-    # a face does not shadow itself (nor do the other triangles of a non-planar input face)
-    group = tracer.face_group
-    tr = tracer.trace(P, D, eps, tmax, ignore=group[regions.face[sr]], group=group)
-    blocked = tr.solid_face >= 0
-    certain = ~tr.unresolved
-    if tr.graze_ray.size:
-        gb = _graze_blocks(scene, light, tr, P, both)
-        blocked_g = np.zeros(len(P), bool)
-        np.logical_or.at(blocked_g, tr.graze_ray, gb)
-        grazed = np.zeros(len(P), bool)
-        grazed[tr.graze_ray] = True
-        blocked = blocked | blocked_g
-        certain &= ~grazed
-    w = np.where(certain, 1.0, 1e-3)
-    vote = np.bincount(sr, weights=np.where(blocked, w, -w), minlength=len(regions.face))
+    blocked, certain = _shadow_rays(light, eps, tracer, P, regions.face[sr])
+    n_reg = len(regions.face)
+    sure = np.bincount(sr, weights=certain, minlength=n_reg) > 0
+    if not sure.all():
+        sr2, P2 = _sample_points(scene, regions, verts, arr, ranks=(0, 8), fracs=(0.2, 0.8), only=~sure)
+        b2, c2 = _shadow_rays(light, eps, tracer, P2, regions.face[sr2])
+        sr, blocked, certain = np.r_[sr, sr2], np.r_[blocked, b2], np.r_[certain, c2]
+    w = np.where(certain, 1.0, GRAZE_VOTE)
+    vote = np.bincount(sr, weights=np.where(blocked, w, -w), minlength=n_reg)
     return vote <= 0
 
 
-def _graze_blocks(scene, light, tr, P, both):
-    """Does each grazing contact block its ray?"""
-    tris = scene.triangles[0]
-    out = np.zeros(len(tr.graze_ray), bool)
-    # edges: blocked when covered on both sides (not a silhouette) as seen from the light
-    iedge = tr.graze_class == PR.EDGE
-    if iedge.any():
-        t = tr.graze_tri[iedge]
-        k = tr.graze_elem[iedge].astype(np.int64)
-        c0 = tris[t, k]
-        c1 = tris[t, (k + 1) % 3]
-        fwd = scene.corner_next[c0] == c1
-        corner = np.where(fwd, c0, c1)
-        we = scene.welded_edge[scene.corner_edge[corner]]
-        out[iedge] = np.where(we >= 0, both[np.maximum(we, 0)], False)
-    ivert = tr.graze_class == PR.VERTEX
-    if ivert.any():
-        t = tr.graze_tri[ivert]
-        k = tr.graze_elem[ivert].astype(np.int64)
-        c = tris[t, k]
-        wv = scene.weld[scene.corner_verts[c]]
-        out[ivert] = _vertex_blocks(scene, wv, -light.travel(P[tr.graze_ray[ivert]]))
-    return out
-
-
-def _vertex_blocks(scene, wv, dirs):
-    """Slices of all faces around each welded vertex, seen along dirs, cover the full circle?"""
-    cw = scene.weld[scene.corner_verts]
-    o = np.argsort(cw, kind="stable")
-    scw = cw[o]
-    lo = np.searchsorted(scw, wv, side="left")
-    hi = np.searchsorted(scw, wv, side="right")
-    cnt = hi - lo
-    q = np.repeat(np.arange(len(wv)), cnt)
-    c = o[np.repeat(lo, cnt) + U.ragged_arange(cnt)]
-    V = scene.vertices
-    cv = scene.corner_verts
-    v = V[cv[c]]
-    pv = V[cv[scene.corner_prev[c]]]
-    nx = V[cv[scene.corner_next[c]]]
-    n = scene.face_normals[scene.corner_face[c]]
-    convex = U.rowdot(np.cross(nx - v, pv - v), n) >= 0
-    start, width = PR.vertex_slices(dirs[q], v, pv, nx, convex)
-    return PR.slices_cover(q, start, width, len(wv), tol=1e-7)
+def _shadow_rays(light, eps, tracer: Tracer, P, face):
+    """Blocked and certain flags of the shadow rays from points P on the given faces. A face
+    does not shadow itself (each triangle of a non-planar input face is a face of its own: it
+    may shadow its neighbours, as in a render of the triangulated mesh); surfaces within eps
+    of a lamp do not block it. Rays that nothing blocks outright may still pass within eps of
+    surfaces (grazes, or no hit at all along an edge or in a face's plane): the blocker fan of
+    what they meet decides (seed 5.5.4-5.5.7), and they are not certain."""
+    D = -light.travel(P)
+    tmax = light.distance(P) - eps
+    tr = tracer.trace(P, D, eps, tmax, ignore=face)
+    blocked = tr.solid_face >= 0
+    certain = ~tr.unresolved
+    free = np.flatnonzero(~blocked)
+    pr, pt = tracer.probe(P, D, free, eps, tmax, ignore=face)
+    gsel = ~blocked[tr.graze_ray]
+    er = np.concatenate([tr.graze_ray[gsel], pr])
+    et = np.concatenate([tr.graze_t[gsel], pt])
+    if er.size:
+        blocked |= tracer.fan_blocked(P, D, er, et, eps, tmax, ignore=face)
+        certain[er] = False
+    return blocked, certain
 
 
 # ----------------------------------------------------------------- merging

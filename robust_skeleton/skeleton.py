@@ -280,11 +280,12 @@ def build_skeleton(
         o = np.lexsort((kinds, n_t, n_edge))
         n_edge, n_t, kinds, n_other = n_edge[o], n_t[o], kinds[o], n_other[o]
         brk = np.r_[True, (n_edge[1:] != n_edge[:-1]) | ((n_t[1:] - n_t[:-1]) * lens[n_edge[1:]] > eps)]
+        brk = brk[: len(n_t)]  # no candidates at all (nothing is a silhouette): no nodes
         cl = np.cumsum(brk) - 1
         ncl = int(cl[-1]) + 1 if cl.size else 0
         # representative: highest-priority kind (vertex first), its parameter
         pri = np.lexsort((kinds, cl))
-        firsts = pri[np.r_[True, cl[pri][1:] != cl[pri][:-1]]]
+        firsts = pri[np.r_[True, cl[pri][1:] != cl[pri][:-1]][: len(pri)]]
         node_edge = n_edge[firsts]
         node_t = n_t[firsts]
         node_kind = kinds[firsts]
@@ -319,9 +320,14 @@ def build_skeleton(
         end_b = np.full(len(a0), -1, dtype=np.int64)
         end_b[fwd_idx] = fw.solid_face
         sk.arc_end_blocker = end_b
-        # receivers of each lit arc: its end blocker and every face grazed before it
-        rec_arc = [fwd_idx[fw.solid_face >= 0], fwd_idx[fw.graze_ray]]
-        rec_face = [fw.solid_face[fw.solid_face >= 0], fw.graze_face]
+        # receivers of each lit arc: its end blocker and every face grazed before it, with every
+        # other face met at the same point (coincident and overlapping faces)
+        hit = np.flatnonzero(fw.solid_face >= 0)
+        ev_r = np.concatenate([hit, fw.graze_ray])
+        ev_t = np.concatenate([fw.solid_t[hit], fw.graze_t])
+        ei, ef = tracer.faces_at(Of, light.travel(Of), ev_r, ev_t)
+        rec_arc = [fwd_idx[hit], fwd_idx[fw.graze_ray], fwd_idx[ev_r[ei]]]
+        rec_face = [fw.solid_face[hit], fw.graze_face, ef]
         nsol = len(rec_arc[0])
         rec_arc = np.concatenate(rec_arc)
         rec_face = np.concatenate(rec_face)
@@ -345,14 +351,68 @@ def build_skeleton(
         sk.arc_end_points = ep
     with timer("validation"):
         _validate_nodes(sk, scene, light, eps, tracer, occ, sil)
+    # faces seen edge-on: their boundaries are the light rays through the points where
+    # silhouette edges cross their planes (the light + E + E candidates with one of their edges)
+    eo = _edge_on_segments(scene, light, eps, iel, sil, ce, ct, gid[co])
     # i-edges always block: they are boundaries on both of their faces (seed 6.2.2)
     segs = Segments(
-        np.concatenate([seg.face, iel.edge_faces[:, 0], iel.edge_faces[:, 1]]),
-        np.concatenate([seg.p0, iel.edge_p0, iel.edge_p0]),
-        np.concatenate([seg.p1, iel.edge_p1, iel.edge_p1]),
+        np.concatenate([seg.face, eo.face, iel.edge_faces[:, 0], iel.edge_faces[:, 1]]),
+        np.concatenate([seg.p0, eo.p0, iel.edge_p0, iel.edge_p0]),
+        np.concatenate([seg.p1, eo.p1, iel.edge_p1, iel.edge_p1]),
     )
     sk.n_crossing_pairs = n_pairs
     return sk, segs
+
+
+def _edge_on_segments(scene: Scene, light, eps, iel: IElements, sil, ce, ct, other) -> Segments:
+    """Boundaries on faces that the light sees edge-on. Such a face receives no arc (every arc's
+    wedge meets its plane in one light ray); its lit state changes across the light rays through
+    the points where silhouette edges cross its plane. Each of those points is a light + E + E
+    candidate whose other edge is an edge of the face (or an i-edge in it): the ray from there on,
+    away from the light, is a segment in the face's plane (the split clips it to the face)."""
+    V = scene.vertices
+    E = scene.edges
+    z = np.zeros(0, dtype=np.int64)
+    empty = Segments(z, np.zeros((0, 3)), np.zeros((0, 3)))
+    eo = light.edge_on(scene.face_normals, scene.face_centroid, scene.face_diameter, eps)
+    eo &= ~scene.degenerate_face
+    if not eo.any() or len(ce) == 0:
+        return empty
+    # faces, seen edge-on, on each welded edge
+    cw = scene.welded_edge[scene.corner_edge]
+    cf = scene.corner_face
+    m = (cw >= 0) & eo[cf]
+    cw, cf = cw[m], cf[m]
+    o = np.argsort(cw, kind="stable")
+    cw, cf = cw[o], cf[o]
+    isE = other >= 0
+    cand = np.flatnonzero(isE)
+    wq = scene.welded_edge[other[cand]]
+    lo = np.searchsorted(cw, wq, side="left")
+    hi = np.searchsorted(cw, wq, side="right")
+    cnt = hi - lo
+    ci = [np.repeat(cand, cnt)]
+    fi = [cf[np.repeat(lo, cnt) + U.ragged_arange(cnt)]]
+    # i-edges lying in an edge-on face
+    ic = np.flatnonzero(~isE)
+    if ic.size:
+        k = -1 - other[ic]
+        for j in (0, 1):
+            fj = iel.edge_faces[k, j]
+            ok = eo[fj]
+            ci.append(ic[ok])
+            fi.append(fj[ok])
+    ci, fi = U.unique_pairs(np.concatenate(ci), np.concatenate(fi))
+    if ci.size == 0:
+        return empty
+    A, B = V[E[sil[ce[ci]], 0]], V[E[sil[ce[ci]], 1]]
+    P = A + (B - A) * ct[ci, None]
+    Q = P + light.travel(P) * (2.0 * scene.diagonal)
+    n = scene.face_normals[fi]
+    q = scene.face_centroid[fi]
+    P = P - n * U.rowdot(P - q, n)[:, None]
+    Q = Q - n * U.rowdot(Q - q, n)[:, None]
+    return Segments(fi, P, Q)
 
 
 def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Segments:

@@ -44,6 +44,8 @@ def world_polys(objs):
 
 
 def output_arrays(objs, attr="shadow_lit"):
+    """The result objects in world space, as the oracle reads a result; eps is the job's default
+    (1e-5 of the diagonal of what it read, here the results themselves)."""
     Vs, offs, cvs, lit = [], [0], [], []
     nv = 0
     for ob in objs:
@@ -59,8 +61,9 @@ def output_arrays(objs, attr="shadow_lit"):
         lit.append(vals)
         Vs.append(co)
         nv += len(co)
-    return SimpleNamespace(vertices=np.concatenate(Vs), face_offsets=np.array(offs),
-                           corner_verts=np.array(cvs), lit=np.concatenate(lit), eps=1e-4)
+    V = np.concatenate(Vs)
+    return SimpleNamespace(vertices=V, face_offsets=np.array(offs), corner_verts=np.array(cvs),
+                           lit=np.concatenate(lit), eps=1e-5 * float(np.linalg.norm(V.max(0) - V.min(0))))
 
 
 def build_scene():

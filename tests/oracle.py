@@ -49,28 +49,6 @@ def _inside_2d(p, Q):
     return inside, d
 
 
-def _line_edge_distance(S, D, o, x, y, Q):
-    """Smallest 3-D distance between lines S + t D and the edges of polygon Q (2-D in (o, x, y))."""
-    A = o + np.outer(Q[:, 0], x) + np.outer(Q[:, 1], y)
-    Bq = np.roll(A, -1, axis=0)
-    E = Bq - A  # (k,3)
-    w0 = S[:, None, :] - A[None]  # (m,k,3)
-    a = (D * D).sum(1)[:, None]
-    b = (D[:, None, :] * E[None]).sum(2)
-    c = (E * E).sum(1)[None]
-    dd = (D[:, None, :] * w0).sum(2)
-    e = (E[None] * w0).sum(2)
-    den = a * c - b * b
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u = np.where(den > 1e-300, (a * e - b * dd) / den, 0.0)
-    u = np.clip(u, 0, 1)
-    P = A[None] + E[None] * u[..., None]  # closest point on each edge (for the clipped parameter)
-    v = P - S[:, None, :]
-    tl = (v * D[:, None, :]).sum(2)
-    dist = np.linalg.norm(v - D[:, None, :] * tl[..., None], axis=2)
-    return dist.min(1)
-
-
 def sample_in_polygon(P, n_pts, margin, rng):
     """Random points inside a 3-D polygon, at least margin from its edges."""
     fr = _frame(P)
@@ -105,84 +83,171 @@ class Blockers:
             if fr is None:
                 continue
             n, x, y, _ = fr
-            o = P[0]
+            o = c = P.mean(0)  # the mean plane (faces may be non-planar within eps)
             Q = np.stack([(P - o) @ x, (P - o) @ y], axis=1)
-            self.polys.append((o, n, x, y, Q))
+            self.polys.append((o, n, x, y, Q, P, c, float(np.linalg.norm(P - c, axis=1).max())))
             self.source.append(i if source is None else int(source[i]))
 
-    def shadowed(self, S, D, tmax, tmin, margin, planes=None, own_source=None):
-        """For points S and unit directions D toward the light: 1 blocked, 0 free, -1 ambiguous
-        (the ray passes within margin of a polygon's edge or lies in its plane). ``planes``
-        (normals, offsets) of the faces the points lie on: polygons in that same plane never
-        block (a face does not shadow itself, nor coplanar faces)."""
+    def _skip(self, m, n, o, src, planes, own_source):
+        """Polygons that never block these rays: their own source face, and polygons lying in the
+        plane of the face the ray starts from (``planes``: normals and offsets)."""
+        skip = own_source == src if own_source is not None else np.zeros(m, bool)
+        if planes is not None:
+            pn, pd = planes
+            same = np.abs(pn @ n) > 1 - 1e-9
+            skip = skip | (same & (np.abs(pd - np.sign(pn @ n) * (o @ n)) < 1e-9 * (1 + np.abs(pd))))
+        return skip
+
+    def candidates(self, S, D, pad):
+        """Per polygon, the rays that may pass within pad of it (all rays, unless they are
+        parallel: then a 2-D grid of the ray origins seen along the rays)."""
+        m = len(S)
+        if m == 0 or not np.allclose(D, D[0], rtol=0, atol=1e-15):
+            return [None] * len(self.polys)
+        d = D[0]
+        ax = np.cross(d, [1.0, 0, 0] if abs(d[0]) < 0.6 else [0, 1.0, 0])
+        ax /= np.linalg.norm(ax)
+        ay = np.cross(d, ax)
+        B = np.stack([ax, ay], axis=1)
+        p = S @ B
+        ext = [np.ptp(P @ B, axis=0).max() for (_, _, _, _, _, P, _, _) in self.polys]
+        h = max(float(np.median(ext)), 1e-9, float(np.ptp(p, axis=0).max()) / 2048)
+        lo = p.min(0)
+        pad = max(pad, 1e-9 * h)
+        cell = np.floor((p - lo) / h).astype(np.int64)
+        W = int(cell[:, 1].max()) + 1
+        key = cell[:, 0] * W + cell[:, 1]
+        order = np.argsort(key, kind="stable")
+        ks = key[order]
+        out = []
+        for (_, _, _, _, _, P, _, _) in self.polys:
+            q = P @ B
+            c0 = np.floor((q.min(0) - pad - lo) / h).astype(np.int64)
+            c1 = np.floor((q.max(0) + pad - lo) / h).astype(np.int64)
+            c0 = np.maximum(c0, 0)
+            c1 = np.minimum(c1, [int(cell[:, 0].max()), W - 1])
+            if (c1 < c0).any():
+                out.append(np.zeros(0, dtype=np.int64))
+                continue
+            rows = []
+            for ix in range(c0[0], c1[0] + 1):
+                a = np.searchsorted(ks, ix * W + c0[1], side="left")
+                b = np.searchsorted(ks, ix * W + c1[1], side="right")
+                rows.append(order[a:b])
+            out.append(np.concatenate(rows))
+        return out
+
+    def _each(self, S, D, pad, done, planes, own_source):
+        """(polygon, its candidate rays not yet done, which of them it must skip) per polygon."""
+        m = len(S)
+        for poly, src, rays in zip(self.polys, self.source, self.candidates(S, D, pad), strict=True):
+            r = np.arange(m) if rays is None else rays
+            r = r[~done[r]]
+            if r.size == 0:
+                continue
+            pl = None if planes is None else (planes[0][r], planes[1][r])
+            own = None if own_source is None else own_source[r]
+            skip = self._skip(len(r), poly[1], poly[0], src, pl, own)
+            yield poly, r, skip
+
+    def hits(self, S, D, tmax, tmin, planes=None, own_source=None):
+        """Exact test: does the ray S + t D, tmin < t < tmax, pass through the inside of a polygon?
+        A polygon seen exactly edge-on has no inside to pass through."""
         m = len(S)
         blocked = np.zeros(m, bool)
-        amb = np.zeros(m, bool)
-        for (o, n, x, y, Q), src in zip(self.polys, self.source, strict=True):
-            if own_source is not None:
-                skip = own_source == src  # a face does not shadow itself
-            else:
-                skip = np.zeros(m, bool)
-            if planes is not None:
-                pn, _ = planes
-                # the blocker's plane is the sample's own face plane, through the sample point
-                own = (np.abs(pn @ n) > 1 - 1e-6) & (np.abs((S - o) @ n) < margin)
-            else:
-                own = np.zeros(m, bool)
-            den = D @ n
-            num = (o - S) @ n
+        tmax = np.broadcast_to(np.asarray(tmax, float), (m,))
+        for (o, n, x, y, Q, _, _, _), r, skip in self._each(S, D, 0.0, blocked, planes, own_source):
+            den = D[r] @ n
             with np.errstate(divide="ignore", invalid="ignore"):
-                t = num / den
-            par = np.abs(den) < 1e-12
-            own = own | skip
-            cand = ~par & (t > tmin) & (t < tmax) & ~own
-            # rays lying in the polygon's plane are ambiguous if they could touch it
-            inplane = par & (np.abs(num) < margin) & ~own
-            if not cand.any() and not inplane.any():
+                t = ((o - S[r]) @ n) / den
+            cand = r[(den != 0) & (t > tmin) & (t < tmax[r]) & ~skip]
+            if cand.size:
+                X = S[cand] + D[cand] * (((o - S[cand]) @ n) / (D[cand] @ n))[:, None]
+                ins, _ = _inside_2d(np.stack([(X - o) @ x, (X - o) @ y], axis=1), Q)
+                blocked[cand[ins]] = True
+        return blocked
+
+    def near_edges(self, S, D, tmax, tmin, r, planes=None, own_source=None):
+        """Rays whose segment (tmin - r .. tmax + r) passes within r of an edge of a polygon that
+        may block them: only those can change their answer when moved sideways by r or less."""
+        m = len(S)
+        near = np.zeros(m, bool)
+        t0 = tmin - r
+        t1 = np.minimum(tmax + r, 1e30)
+        for (_, _, _, _, _, P, c, R), rr, skip in self._each(S, D, r, near, planes, own_source):
+            w = c - S[rr]
+            tc = np.einsum("ij,ij->i", w, D[rr])
+            dc = np.linalg.norm(w - D[rr] * tc[:, None], axis=1)
+            t0r = np.broadcast_to(t0, (m,))[rr]
+            t1r = np.broadcast_to(t1, (m,))[rr]
+            cand = rr[~skip & (dc <= R + r) & (tc >= t0r - R) & (tc <= t1r + R)]
+            if cand.size == 0:
                 continue
-            idx = np.flatnonzero(cand)
-            if idx.size:
-                X = S[idx] + D[idx] * t[idx, None]
-                p = np.stack([(X - o) @ x, (X - o) @ y], axis=1)
-                ins, d = _inside_2d(p, Q)
-                # ambiguous: the ray line comes within margin of an edge of the polygon in 3-D
-                # (for grazing rays this is much less than the in-plane distance)
-                near = (d <= margin) | (_line_edge_distance(S[idx], D[idx], o, x, y, Q) <= margin)
-                blocked[idx[ins & ~near]] = True
-                amb[idx[near]] = True
-            ii = np.flatnonzero(inplane)
-            if ii.size:
-                # a ray lying in the polygon's plane: ambiguous if it meets or nears the polygon
-                p0 = np.stack([(S[ii] - o) @ x, (S[ii] - o) @ y], axis=1)
-                dd = np.stack([D[ii] @ x, D[ii] @ y], axis=1)
-                dd /= np.maximum(np.linalg.norm(dd, axis=1, keepdims=True), 1e-300)
-                a_ = Q
-                b_ = np.roll(Q, -1, axis=0)
-                e_ = b_ - a_
-                w = a_[None] - p0[:, None]
-                den2 = dd[:, None, 0] * e_[None, :, 1] - dd[:, None, 1] * e_[None, :, 0]
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    s_ = (w[..., 0] * e_[None, :, 1] - w[..., 1] * e_[None, :, 0]) / den2
-                    u_ = (w[..., 0] * dd[:, None, 1] - w[..., 1] * dd[:, None, 0]) / den2
-                hit = (s_ > 0) & (u_ >= -1e-9) & (u_ <= 1 + 1e-9)
-                # end points close to the ray line (ahead of the origin)
-                along = (w * dd[:, None, :]).sum(2)
-                perp = np.abs(w[..., 0] * dd[:, None, 1] - w[..., 1] * dd[:, None, 0])
-                close = (along > 0) & (perp < margin)
-                amb[ii[(hit | close).any(1)]] = True
-        out = blocked.astype(int)
-        out[amb & ~blocked] = -1
+            Sc, Dc = S[cand], D[cand]
+            lo = np.broadcast_to(t0, (m,))[cand]
+            hi = np.broadcast_to(t1, (m,))[cand]
+            A = P
+            E = np.roll(P, -1, axis=0) - P
+            # closest points between the ray segments and every edge (clamped on both)
+            w0 = Sc[:, None, :] - A[None]
+            b = np.einsum("mj,kj->mk", Dc, E)
+            cc = (E * E).sum(1)[None]
+            d_ = np.einsum("mj,mkj->mk", Dc, w0)
+            e = np.einsum("kj,mkj->mk", E, w0)
+            den = cc - b * b
+            with np.errstate(divide="ignore", invalid="ignore"):
+                tt = np.where(den > 1e-14 * cc, (b * e - cc * d_) / den, 0.0)
+            tt = np.clip(tt, lo[:, None], hi[:, None])
+            u = np.clip((e + b * tt) / np.maximum(cc, 1e-300), 0, 1)
+            tt = np.clip(b * u - d_, lo[:, None], hi[:, None])
+            u = np.clip((e + b * tt) / np.maximum(cc, 1e-300), 0, 1)
+            X = Sc[:, None, :] + Dc[:, None, :] * tt[..., None]
+            Y = A[None] + E[None] * u[..., None]
+            near[cand] = (np.linalg.norm(X - Y, axis=2) <= r).any(1)
+        return near
+
+    def shadowed(self, S, D, tmax, tmin, shift, planes=None, own_source=None, n_dirs=24):
+        """For points S and unit directions D toward the light: 1 blocked, 0 free, -1 ambiguous.
+        Ambiguous means that moving the ray sideways (origin and end alike) by up to ``shift``
+        changes the answer. Only rays passing within ``shift`` of a polygon's edge can change;
+        those are moved in n_dirs directions, by shift and by shift / 2."""
+        ref = self.hits(S, D, tmax, tmin, planes, own_source)
+        out = ref.astype(int)
+        tmax = np.broadcast_to(np.asarray(tmax, float), (len(S),))
+        idx = np.flatnonzero(self.near_edges(S, D, tmax, tmin, shift, planes, own_source))
+        if idx.size == 0:
+            return out
+        Si, Di = S[idx], D[idx]
+        ax = np.cross(Di, np.where(np.abs(Di[:, :1]) < 0.6, [[1.0, 0, 0]], [[0, 1.0, 0]]))
+        ax /= np.linalg.norm(ax, axis=1, keepdims=True)
+        ay = np.cross(Di, ax)
+        offs = [rad * (np.cos(a) * ax + np.sin(a) * ay)
+                for a in 2 * np.pi * np.arange(n_dirs) / n_dirs for rad in (shift, 0.5 * shift)]
+        k = len(offs)
+        pl = None if planes is None else (np.tile(planes[0][idx], (k, 1)), np.tile(planes[1][idx], k))
+        own = None if own_source is None else np.tile(own_source[idx], k)
+        h = self.hits(np.concatenate([Si + o for o in offs]), np.tile(Di, (k, 1)), np.tile(tmax[idx], k),
+                      tmin, pl, own).reshape(k, len(idx))
+        out[idx[(h != ref[idx]).any(0)]] = -1
         return out
 
 
 def check_shadows(scene_V, offsets, corners, res, light, n_per_face=6, margin=None, seed=0,
-                  max_faces=None, allow_bad=0, blocker_source=None):
+                  max_faces=None, allow_bad=0, blocker_source=None, shift=None, per_area=0,
+                  skip_own_source=True):
     """Compare every output face's lit flag with brute-force shadow rays from random interior
-    points. Returns (checked points, disagreements). Points whose ray is ambiguous are skipped."""
+    points. Returns (checked points, disagreements, output face of each disagreement).
+
+    Points are at least ``margin`` (default ``shift``) inside their output face; ``n_per_face``
+    each, plus ``per_area`` per unit of area. A point counts only where nudging its ray sideways
+    by ``shift`` (default 3 eps) leaves the answer unchanged. A point's own source face (all of
+    it, unless ``skip_own_source`` is False) and polygons in its plane never block it."""
     rng = np.random.default_rng(seed)
     eps = res.eps
+    if shift is None:
+        shift = 3 * eps
     if margin is None:
-        margin = 20 * eps
+        margin = shift
     B = Blockers(scene_V, offsets, corners, blocker_source)
     outp = polygons(res.vertices, res.face_offsets, res.corner_verts)
     faces = np.arange(len(outp))
@@ -190,7 +255,9 @@ def check_shadows(scene_V, offsets, corners, res, light, n_per_face=6, margin=No
         faces = rng.choice(faces, max_faces, replace=False)
     S, F = [], []
     for f in faces:
-        pts = sample_in_polygon(outp[f], n_per_face, margin, rng)
+        fr = _frame(outp[f])
+        extra = 0 if fr is None or not per_area else int(per_area * fr[3])
+        pts = sample_in_polygon(outp[f], n_per_face + extra, margin, rng)
         S.append(pts)
         F.append(np.full(len(pts), f))
     S = np.concatenate(S)
@@ -204,7 +271,7 @@ def check_shadows(scene_V, offsets, corners, res, light, n_per_face=6, margin=No
         L = np.asarray(light[1], float)
         D = L - S
         dist = np.linalg.norm(D, axis=1)
-        D = D / dist[:, None]
+        D = D / np.maximum(dist, 1e-300)[:, None]
         # surfaces within a few eps of the lamp itself do not block it (documented convention)
         tmax = dist - 3 * eps
     # the plane of each sample's output face
@@ -216,8 +283,8 @@ def check_shadows(scene_V, offsets, corners, res, light, n_per_face=6, margin=No
             pl_n[i] = fr[0]
             pl_d[i] = P.mean(0) @ fr[0]
     src = getattr(res, "source_face", None)
-    own = None if src is None else np.asarray(src)[F]
-    sh = B.shadowed(S, D, tmax, 2 * eps, margin, planes=(pl_n[F], pl_d[F]), own_source=own)
+    own = None if src is None or not skip_own_source else np.asarray(src)[F]
+    sh = B.shadowed(S, D, tmax, 2 * eps, shift, planes=(pl_n[F], pl_d[F]), own_source=own)
     ok = sh >= 0
     expect_lit = sh == 0
     got = res.lit[F]
@@ -227,7 +294,8 @@ def check_shadows(scene_V, offsets, corners, res, light, n_per_face=6, margin=No
 
 def check_partition(scene, res, n_pts=40, seed=1, rel=1e-7):
     """Output faces of each input face: same total area, and random points of the input face are
-    covered exactly once (no overlap, no gap)."""
+    covered exactly once (no overlap, no gap). A face that is not planar within eps/2 is
+    measured as its fan triangles from the first corner (how it is documented to be split)."""
     rng = np.random.default_rng(seed)
     inp = polygons(scene.vertices, scene.face_offsets, scene.corner_verts)
     outp = polygons(res.vertices, res.face_offsets, res.corner_verts)
@@ -244,12 +312,17 @@ def check_partition(scene, res, n_pts=40, seed=1, rel=1e-7):
         if fr is None:
             continue
         n, x, y, area = fr
+        if np.abs((P - P.mean(0)) @ n).max() > 0.5 * res.eps:
+            # a non-planar face is documented to be split along the fan from its first corner
+            area = sum(0.5 * np.linalg.norm(np.cross(P[k] - P[0], P[k + 1] - P[0]))
+                       for k in range(1, len(P) - 1))
         tot = 0.0
         for i in pieces:
             fo = _frame(outp[i])
             if fo is not None:
                 tot += fo[3]
-        if abs(tot - area) > rel * max(area, 1e-12) + 1e-9 * scene.diagonal**2 * 1e-3:
+        perim = np.linalg.norm(np.roll(P, -1, axis=0) - P, axis=1).sum()
+        if abs(tot - area) > rel * max(area, 1e-12) + 1e-3 * res.eps * perim:
             problems.append((f, f"area {tot} != {area}"))
             continue
         if len(pieces) == 1:

@@ -273,22 +273,39 @@ def test_progress_and_cancel():
         compute_shadows(sc, Sun(OBLIQUE), progress=stop)
 
 
+def _as_rendered(sc, eps):
+    """The input as the core is documented to see it: faces planar within eps/2 as they are, the
+    others as the fan triangles from their first corner (each a face of its own). Plain numpy."""
+    polys = []
+    for f in range(sc.n_faces):
+        c = sc.corner_verts[sc.face_offsets[f]:sc.face_offsets[f + 1]]
+        P = sc.vertices[c]
+        n = np.sum(np.cross(P, np.roll(P, -1, axis=0)), axis=0)
+        n /= np.linalg.norm(n)
+        if np.abs((P - P.mean(0)) @ n).max() <= 0.5 * eps:
+            polys.append(c)
+        else:
+            polys += [c[[0, k, k + 1]] for k in range(1, len(c) - 1)]
+    off = np.cumsum([0] + [len(p) for p in polys])
+    return off, np.concatenate(polys)
+
+
 def test_demo_scene_with_subdivided_suzanne():
     """The demo's scene as Blender evaluates it (Suzanne subdivided: non-planar quads, faces lit at
-    grazing angles): checked against fan triangles of the input, a face never shadowing itself."""
+    grazing angles): checked against the input as rendered, non-planar quads as their two
+    triangles, which may shadow one another at grazing angles."""
     import os
 
     z = np.load(os.path.join(os.path.dirname(__file__), "data", "suzanne_scene.npz"))
     sc = Scene(z["V"], z["off"], z["cv"])
     res = compute_shadows(sc, Sun(tuple(z["sun"])))
-    tris, tface, _ = sc.triangles
-    T3 = sc.corner_verts[tris]
-    n, bad, _ = check_shadows(sc.vertices, np.arange(0, 3 * len(T3) + 1, 3), T3.ravel(), res,
-                              ("sun", z["sun"]), n_per_face=3, margin=2e-3, blocker_source=tface)
-    # known defect (README): a face lit at cos < 0.07 can miss a small shadow patch; one point in
-    # about 9,400 disagrees here. Fail if that grows.
-    assert n > 8000 and bad <= 1, (n, bad)
+    off, cv = _as_rendered(sc, res.eps)
+    assert len(off) - 1 > sc.n_faces  # some quads are non-planar
+    n, bad, _ = check_shadows(sc.vertices, off, cv, res, ("sun", z["sun"]), n_per_face=3,
+                              skip_own_source=False)
+    assert n > 8000 and bad == 0, (n, bad)
     assert set(res.source_face.tolist()) == set(range(sc.n_faces))
+    assert not check_partition(sc, res)
 
 
 def test_one_scene_two_suns_same_as_fresh_scenes():

@@ -1,0 +1,23 @@
+"""Judge one fuzz scene with the independent oracle: flags and area partition."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robust_skeleton import PointLight, Scene, Sun, compute_shadows
+
+from .oracle import check_partition, check_shadows
+
+
+def make_light(light):
+    return Sun(light[1]) if light[0] == "sun" else PointLight(light[1])
+
+
+def judge(fs, eps=None, per_area=40, n_per_face=4, scene=None):
+    """(result, partition problems, checked samples, wrong samples, wrong output faces)."""
+    sc = scene if scene is not None else Scene.from_polygons(fs.V, fs.F)
+    res = compute_shadows(sc, make_light(fs.light), eps=eps)
+    probs = check_partition(sc, res)
+    n, bad, where = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, res, fs.light,
+                                  n_per_face=n_per_face, per_area=per_area)
+    return res, probs, n, bad, np.unique(where)
