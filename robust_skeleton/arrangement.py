@@ -239,11 +239,17 @@ class Arrangement:
         used_e = np.unique(sc.corner_edge[bc])
         all_e = np.concatenate([eid, used_e, used_e])
         all_t = np.concatenate([te, np.zeros(len(used_e)), np.ones(len(used_e))])
-        o = np.lexsort((all_t, all_e))
-        all_e, all_t = all_e[o], all_t[o]
         Vv = sc.vertices
         elen = np.linalg.norm(Vv[sc.edges[:, 1]] - Vv[sc.edges[:, 0]], axis=1)
-        brk = np.r_[True, (all_e[1:] != all_e[:-1]) | ((all_t[1:] - all_t[:-1]) * elen[all_e[1:]] > eps)]
+        # a split within eps of an end of its edge is that end (the nearer one); the two ends of
+        # an edge never merge, however short it is (an edge shorter than eps stays an edge)
+        d0 = all_t * elen[all_e]
+        d1 = (1.0 - all_t) * elen[all_e]
+        all_t = np.where((d0 <= eps) & (d0 <= d1), 0.0, np.where(d1 <= eps, 1.0, all_t))
+        o = np.lexsort((all_t, all_e))
+        all_e, all_t = all_e[o], all_t[o]
+        brk = np.r_[True, (all_e[1:] != all_e[:-1]) | ((all_t[1:] - all_t[:-1]) * elen[all_e[1:]] > eps)
+                    | ((all_t[1:] == 1.0) & (all_t[:-1] != 1.0))]
         cl = np.cumsum(brk) - 1
         inv_o = np.empty_like(o)
         inv_o[o] = np.arange(len(o))
@@ -279,7 +285,11 @@ class Arrangement:
         # corners are original vertices
         pid_final[corner_pid] = sc.corner_verts[bc]
         rest = np.flatnonzero(pid_final < 0)
-        lab = _merge_close(pt_face[rest], pt_xy[rest], eps * 0.5)
+        # points of one face closer than eps are one point: the split works at eps resolution
+        # (T-junctions and crossings within eps are snapped), and two ends of segments that meet
+        # at a node, left a fraction of eps apart, would leave a sliver edge that breaks the
+        # planar embedding (a piece of a re-split n-gon then keeps no boundary at all)
+        lab = _merge_close(pt_face[rest], pt_xy[rest], eps * 2.0)
         ul, first, inv = np.unique(lab, return_index=True, return_inverse=True)
         pid_final[rest] = n0 + n_split + inv.ravel()
         inner_face = pt_face[rest[first]]

@@ -147,6 +147,16 @@ class Tracer:
                 O[active_h], D[active_h], self.tri_v[tri], self.tri_real[tri], self.eps
             )
             thit = tcur[active_h] + t[hit]
+            # Embree's float32 distance is only a hint: where the line crosses the triangle's
+            # plane, in float64, must lie on the traced part (a ray grazing a plane that holds
+            # its end, such as a lamp lying on a face, is otherwise "hit" too early)
+            T = self.tri_v[tri]
+            nrm = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
+            den = U.rowdot(nrm, D[active_h])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                tp = U.rowdot(nrm, T[:, 0] - O[active_h]) / den
+            outside = (den != 0) & ((tp < tmin[active_h]) | (tp > tmax[active_h]))
+            cls = np.where(outside & (cls == P.FULL), P.MISS, cls)
             if ignore is not None:
                 hf = self.tri_face[tri]
                 own = (group[hf] if group is not None else hf) == ignore[active_h]

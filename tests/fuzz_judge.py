@@ -18,6 +18,8 @@ def judge(fs, eps=None, per_area=40, n_per_face=4, scene=None):
     sc = scene if scene is not None else Scene.from_polygons(fs.V, fs.F)
     res = compute_shadows(sc, make_light(fs.light), eps=eps)
     probs = check_partition(sc, res)
+    if res.stats["fallback_faces"]:  # the core's own invariant failed somewhere (a net, not a fix)
+        probs = probs + [("fallback", res.stats["fallback_faces"])]
     n, bad, where = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, res, fs.light,
                                   n_per_face=n_per_face, per_area=per_area)
     return res, probs, n, bad, np.unique(where)

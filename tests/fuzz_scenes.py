@@ -236,3 +236,17 @@ def fuzz_scenes(draw, max_parts: int = 5):
     light = draw(lights(V, F))
     return FuzzScene(np.asarray(V, dtype=np.float64), [list(map(int, f)) for f in F], light,
                      "+".join(parts) + f"/{form}")
+
+
+@st.composite
+def resplit_scenes(draw):
+    """A fuzz scene split once by its light, as the next scene (what the operator does for a
+    second light): its many-vertex concave pieces with collinear runs, under a second light."""
+    from robust_skeleton import PointLight, Scene, Sun, compute_shadows
+
+    fs = draw(fuzz_scenes(max_parts=4))
+    first = Sun(fs.light[1]) if fs.light[0] == "sun" else PointLight(fs.light[1])
+    r = compute_shadows(Scene.from_polygons(fs.V, fs.F), first)
+    F = [r.corner_verts[r.face_offsets[i]:r.face_offsets[i + 1]].tolist() for i in range(r.n_faces)]
+    light = draw(lights(r.vertices, F))
+    return FuzzScene(r.vertices, F, light, f"{fs.label}/resplit{fs.light}")

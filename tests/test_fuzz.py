@@ -10,11 +10,11 @@ from __future__ import annotations
 import os
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 
 from .fuzz_judge import judge
 from .fuzz_regressions import REGRESSIONS
-from .fuzz_scenes import fuzz_scenes
+from .fuzz_scenes import fuzz_scenes, resplit_scenes
 
 
 def _save(fs, why):
@@ -38,6 +38,14 @@ def _assert_exact(fs):
 
 @given(fuzz_scenes())
 def test_fuzz_scenes_are_exact(fs):
+    _assert_exact(fs)
+
+
+@settings(max_examples=max(5, settings().max_examples // 3))
+@given(resplit_scenes())
+def test_fuzz_resplit_is_exact(fs):
+    """The output of compute_shadows, split again by another light: every piece of the first run
+    is partitioned again, and the flags agree with the oracle."""
     _assert_exact(fs)
 
 

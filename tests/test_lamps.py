@@ -17,6 +17,7 @@ def run(builder: Builder, pos, n_per_face=6, min_checked=20):
     res = compute_shadows(sc, PointLight(pos))
     probs = check_partition(sc, res)
     assert not probs, f"partition problems: {probs[:5]}"
+    assert res.stats["fallback_faces"] == 0  # the core's own area check never needed its net
     n, bad, where = check_shadows(
         sc.vertices, sc.face_offsets, sc.corner_verts, res, ("point", pos), n_per_face=n_per_face
     )

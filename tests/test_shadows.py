@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from robust_skeleton import Scene, Sun, compute_shadows
+from robust_skeleton import PointLight, Scene, Sun, compute_shadows
 
 from .oracle import check_partition, check_shadows
 from .scenes import Builder
@@ -20,6 +20,7 @@ def run(builder: Builder, direction, n_per_face=6, eps=None, min_checked=20, max
     res = compute_shadows(sc, Sun(direction), eps=eps)
     probs = check_partition(sc, res)
     assert not probs, f"partition problems: {probs[:5]}"
+    assert res.stats["fallback_faces"] == 0  # the core's own area check never needed its net
     n, bad, where = check_shadows(
         sc.vertices, sc.face_offsets, sc.corner_verts, res, ("sun", direction),
         n_per_face=n_per_face, max_faces=max_faces,
@@ -317,3 +318,57 @@ def test_one_scene_two_suns_same_as_fresh_scenes():
     again = compute_shadows(sc, Sun(DIAG_SUN))
     fresh = compute_shadows(Scene.from_polygons(V, F), Sun(DIAG_SUN))
     assert np.array_equal(again.lit, fresh.lit) and np.array_equal(again.corner_verts, fresh.corner_verts)
+
+
+def test_area_check_and_fallback_restore_lost_pieces(monkeypatch):
+    """The core checks its own invariant before returning: when a phase loses pieces (here the
+    merge is made to drop the first piece of every split face), the faces concerned are split
+    again by the fallback, the partition is whole again and the flags still agree."""
+    import robust_skeleton.shadows as SH
+
+    real_merge = SH._merge
+
+    def lossy_merge(*a):
+        regions, lit = real_merge(*a)
+        n = np.diff(regions.offsets)
+        first = np.unique(regions.face, return_index=True)[1]
+        split = np.bincount(regions.face, minlength=regions.face.max() + 1)[regions.face[first]] > 1
+        drop = np.zeros(len(n), bool)
+        drop[first[split]] = True
+        keep = np.flatnonzero(~drop)
+        L = n[keep]
+        vids = regions.vids[np.repeat(regions.offsets[keep], L) + np.concatenate([np.arange(k) for k in L])]
+        offs = np.r_[0, np.cumsum(L)]
+        return SH.Regions(regions.face[keep], offs, vids, regions.cycle[keep]), lit[keep]
+
+    monkeypatch.setattr(SH, "_merge", lossy_merge)
+    b = Builder().grid(-4, -4, 4, 4, 4, 4).box((-1, -1, 0), (1, 1, 2)).box((1.5, -1, 0.5), (2.5, 1, 1.5))
+    V, F = b.arrays()
+    sc = Scene.from_polygons(V, F)
+    res = compute_shadows(sc, Sun(OBLIQUE))
+    assert res.stats["fallback_faces"] > 0
+    assert not check_partition(sc, res)
+    n, bad, _ = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, res, ("sun", OBLIQUE),
+                              n_per_face=20)
+    assert n > 200 and bad == 0, (n, bad)
+
+
+@pytest.mark.parametrize("name", ["suzanne_scene", "text_scene"])
+def test_resplit_real_meshes_with_a_lamp(name):
+    """The result of a sun, split again by a lamp (what the operator does for a second light):
+    every piece of the first run is partitioned again, no area is lost, flags agree."""
+    import os
+
+    z = np.load(os.path.join(os.path.dirname(__file__), "data", f"{name}.npz"))
+    sc = Scene(z["V"], z["off"], z["cv"])
+    r1 = compute_shadows(sc, Sun(tuple(z["sun"])))
+    sc1 = Scene(r1.vertices, r1.face_offsets, r1.corner_verts)
+    lamp = sc.bbox.mean(0) + [0.3, -0.2, 0.6] * (sc.bbox[1] - sc.bbox[0])
+    r2 = compute_shadows(sc1, PointLight(tuple(lamp)))
+    assert r2.stats["fallback_faces"] == 0
+    assert not check_partition(sc1, r2)
+    assert np.isclose(r2.face_areas().sum(), r1.face_areas().sum(), rtol=1e-9)
+    off, cv = (sc1.face_offsets, sc1.corner_verts) if name == "text_scene" else _as_rendered(sc1, r2.eps)
+    n, bad, _ = check_shadows(sc1.vertices, off, cv, r2, ("point", lamp), n_per_face=2,
+                              skip_own_source=name == "text_scene")
+    assert n > 1000 and bad == 0, (n, bad)
