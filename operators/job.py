@@ -31,8 +31,8 @@ class Options:
 @dataclass
 class Summary:
     light: str
-    faces_in: int
-    faces_out: int
+    faces_in: int  # faces of the target objects, as read
+    faces_out: int  # their pieces after the split
     objects: int
     lit_area: float
     total_area: float
@@ -43,8 +43,8 @@ class Summary:
     def text(self) -> str:
         pct = 100.0 * self.lit_area / self.total_area if self.total_area > 0 else 0.0
         return (
-            f"Exact shadows from '{self.light}': {self.objects} objects, {self.faces_in} faces in, "
-            f"{self.faces_out} faces out, lit {pct:.1f} % ({self.lit_area:.3f} m2 of "
+            f"Exact shadows from '{self.light}': {self.objects} objects, {self.faces_in} faces split "
+            f"into {self.faces_out}, lit {pct:.1f} % ({self.lit_area:.3f} m2 of "
             f"{self.total_area:.3f} m2), {self.seconds:.2f} s; attribute '{self.lit_attribute}'"
         )
 
@@ -193,7 +193,8 @@ def finish(context, prep: Prepared, res, progress=print) -> Summary:
         if it.target:
             tgt_faces |= (res.source_face >= fo[k]) & (res.source_face < fo[k + 1])
     summary = Summary(
-        light_ob.name, int(fo[-1]), int(tgt_faces.sum()), len(meshes),
+        light_ob.name, int(sum(fo[k + 1] - fo[k] for k, it in enumerate(used) if it.target)),
+        int(tgt_faces.sum()), len(meshes),
         float(A[tgt_faces & res.lit].sum()), float(A[tgt_faces].sum()),
         time.perf_counter() - prep.t0, names["lit_name"], res.stats,
     )

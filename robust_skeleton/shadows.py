@@ -153,7 +153,8 @@ def compute_shadows(
             regions, lit_r, verts = _fallback(scene, light, eps, tracer, arr, regions, lit_r, verts,
                                               bad, sf, q0, q1)
     with timer("output"):
-        res = _assemble(scene, light, regions, lit_r, verts, sk)
+        regions, lit_r = _drop_repeats(regions, lit_r, scene.n_faces)
+        res = _assemble(scene, light, regions, lit_r, verts, sk, eps)
         if back_map is not None:
             face_src, corner_src = back_map
             res.source_face = face_src[res.source_face]
@@ -378,6 +379,8 @@ def _split_pinched(regions: Regions, scene, verts, arr) -> Regions:
             good.append(lp)
             areas.append(a)
             xys.append(xy)
+        if not good:  # no loop with area (a degenerate face): it stays as it was
+            good, areas = [seq], [0.0]
         if any(a < 0 for a in areas):
             # a hole touching the outline at a vertex: triangulate outline and holes together
             import manifold3d
@@ -701,7 +704,38 @@ def _line_keys(q0, q1):
 
 
 # ----------------------------------------------------------------- output
-def _assemble(scene: Scene, light, regions: Regions, lit_r, verts: Vertices, sk) -> ShadowResult:
+def _drop_repeats(regions: Regions, lit_r, n_faces: int):
+    """Output polygons never repeat a vertex in a row (triangulating a loop that touches itself
+    can make a zero-area triangle (v, v, w)); pieces left with fewer than 3 corners are dropped,
+    unless they are all their face has (a degenerate input face passes through unchanged)."""
+    n = np.diff(regions.offsets)
+    rid = np.repeat(np.arange(len(n)), n)
+    nxt = np.arange(len(rid)) + 1
+    nxt[regions.offsets[1:] - 1] = regions.offsets[:-1]
+    rep = regions.vids == regions.vids[nxt]
+    if not rep.any():
+        return regions, lit_r
+    n2 = n - np.bincount(rid[rep], minlength=len(n))
+    whole = n2 < 3  # nothing left but repeats: keep the piece only if it is its face's only one
+    per_face = np.bincount(regions.face[~whole], minlength=n_faces)
+    keep_r = ~whole | ((per_face[regions.face] == 0) & _first_of_face(regions.face))
+    keep_c = keep_r[rid] & (~rep | whole[rid])
+    sizes = np.bincount(rid[keep_c], minlength=len(n))[keep_r]
+    offs = np.zeros(len(sizes) + 1, dtype=np.int64)
+    np.cumsum(sizes, out=offs[1:])
+    return Regions(regions.face[keep_r], offs, regions.vids[keep_c], regions.cycle[keep_r]), lit_r[keep_r]
+
+
+def _first_of_face(face):
+    """True for the first region of each face (in region order)."""
+    o = np.argsort(face, kind="stable")
+    first = np.zeros(len(face), bool)
+    fs = face[o]
+    first[o[np.r_[True, fs[1:] != fs[:-1]]]] = True
+    return first
+
+
+def _assemble(scene: Scene, light, regions: Regions, lit_r, verts: Vertices, sk, eps) -> ShadowResult:
     V = scene.vertices
     E = scene.edges
     n0 = verts.n_orig
@@ -767,10 +801,18 @@ def _assemble(scene: Scene, light, regions: Regions, lit_r, verts: Vertices, sk)
             V[E[verts.split_edge, 0]] * (1 - verts.split_t)[:, None]
             + V[E[verts.split_edge, 1]] * verts.split_t[:, None]
         )
+    n_weight_errors = 0
     if ii.size:
         pos3 = np.add.reduceat(
             V[scene.corner_verts[wc]] * ww[:, None], woff[:-1], axis=0
         )[ii]
+        # self-check: the weights must put each interior point where the split found it (its
+        # 2-D point on the face's plane); where they do not, the point keeps its plane position
+        o, ax, ay = scene.face_frame
+        on_plane = o[fi] + ax[fi] * xy[:, :1] + ay[fi] * xy[:, 1:]
+        off = np.linalg.norm(pos3 - on_plane, axis=1) > eps
+        n_weight_errors = int(len(np.unique(vids[ii][off])))
+        pos3[off] = on_plane[off]
         out_V[vids[ii]] = pos3
     # ---- compact: drop unused split / interior vertices
     keep = np.zeros(verts.n, bool)
@@ -804,7 +846,9 @@ def _assemble(scene: Scene, light, regions: Regions, lit_r, verts: Vertices, sk)
     mixed = anyl & anys
     ku = ks[grp][mixed]
     bedges = np.stack([ku // (len(out_V) + 1), ku % (len(out_V) + 1)], axis=1)
-    return ShadowResult(out_V, offs, cv, lit, facing, face, cw, bedges, sk)
+    res = ShadowResult(out_V, offs, cv, lit, facing, face, cw, bedges, sk)
+    res.stats["weight_errors"] = n_weight_errors
+    return res
 
 
 def _mean_value_weights(scene, rep, cc, xy, m):
@@ -817,19 +861,33 @@ def _mean_value_weights(scene, rep, cc, xy, m):
     rn = np.linalg.norm(dn, axis=1)
     cr = U.cross2(d, dn)
     dt = U.rowdot(d, dn)
-    # tan(alpha/2) = (r rn - d.dn) / cross
+    # tan(alpha/2) = cross / (r rn + d.dn): stable where the point is in line with a corner pair
+    # (alpha = 0, where the form (r rn - d.dn) / cross divides rounding noise by rounding noise)
+    den = r * rn + dt
+    on_edge = den <= 1e-12 * r * rn  # alpha = pi: the point lies on this edge
     with np.errstate(divide="ignore", invalid="ignore"):
-        tanh = np.where(np.abs(cr) > 1e-300, (r * rn - dt) / cr, 0.0)
+        tanh = np.where(on_edge, 0.0, cr / np.where(on_edge, 1.0, den))
     # previous corner's tan within each group
     k = np.bincount(rep, minlength=m)
     start = np.repeat(np.cumsum(k) - k, k)
     pos = np.arange(len(rep)) - start
     prev = start + (pos - 1) % np.repeat(k, k)
+    nxt = start + (pos + 1) % np.repeat(k, k)
     w = (tanh[prev] + tanh) / np.maximum(r, 1e-300)
-    # a point on a corner takes that corner
-    near = r <= 1e-14 * (1 + np.abs(c2d[cc]).max(1))
     s = np.bincount(rep, weights=w, minlength=m)
     w = w / np.where(np.abs(s[rep]) > 0, s[rep], 1.0)
+    # a point on an edge takes the linear weights of its two corners, one on a corner that corner
+    near = r <= 1e-14 * (1 + np.abs(c2d[cc]).max(1))
+    on_edge &= ~near & ~near[nxt]
+    if on_edge.any():
+        g = np.zeros(m, bool)
+        g[rep[on_edge]] = True
+        first = np.flatnonzero(on_edge)
+        first = first[np.r_[True, rep[first[1:]] != rep[first[:-1]]]]
+        w = np.where(g[rep], 0.0, w)
+        tot = r[first] + rn[first]
+        w[first] = rn[first] / tot
+        w[nxt[first]] = r[first] / tot
     if near.any():
         g = np.zeros(m, bool)
         g[rep[near]] = True

@@ -20,6 +20,14 @@ def judge(fs, eps=None, per_area=40, n_per_face=4, scene=None):
     probs = check_partition(sc, res)
     if res.stats["fallback_faces"]:  # the core's own invariant failed somewhere (a net, not a fix)
         probs = probs + [("fallback", res.stats["fallback_faces"])]
+    if res.stats["weight_errors"]:  # corner weights that do not reproduce a point's position
+        probs = probs + [("weights", res.stats["weight_errors"])]
+    # the corner weights carry positions: interpolating the input corners' positions gives each
+    # output corner's position (to eps; non-planar faces are planarized within eps/2)
+    got = res.corner_weights.interpolate(sc.vertices[sc.corner_verts])
+    off = np.linalg.norm(got - res.vertices[res.corner_verts], axis=1) > res.eps
+    if off.any():
+        probs = probs + [("corner weights", int(off.sum()))]
     n, bad, where = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, res, fs.light,
                                   n_per_face=n_per_face, per_area=per_area)
     return res, probs, n, bad, np.unique(where)

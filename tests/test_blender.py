@@ -123,6 +123,51 @@ def test_replace_mode(ext):
     assert not s["ground"].hide_get()
 
 
+def _world_area_perimeter(ob):
+    """Total area and perimeter of an object's evaluated faces (modifiers applied) in world space,
+    Newell normal per face."""
+    ev = ob.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    me = ev.to_mesh()
+    M = np.array(ob.matrix_world)
+    co = np.array([v.co for v in me.vertices]) @ M[:3, :3].T + M[:3, 3]
+    area = perim = 0.0
+    for p in me.polygons:
+        P = co[list(p.vertices)]
+        Q = np.roll(P, -1, axis=0)
+        area += 0.5 * np.linalg.norm(np.cross(P, Q).sum(0))
+        perim += np.linalg.norm(Q - P, axis=1).sum()
+    ev.to_mesh_clear()
+    return area, perim
+
+
+def test_sun_then_lamp_replace_keeps_area_and_both_attributes_agree(ext):
+    """The operator run twice in place (a sun, then a lamp on the results): every object keeps
+    its area to eps x perimeter, and both lit attributes agree with the oracle."""
+    s = build_scene()
+    sources = [s["ground"], s["cube"], s["inst"], s["txt"]]
+    before = {o.name: _world_area_perimeter(o) for o in (s["ground"], s["cube"])}
+    n_faces = len(s["ground"].data.polygons)
+    bpy.ops.object.select_all(action="DESELECT")
+    s["ground"].select_set(True)
+    s["cube"].select_set(True)
+    for light in ("Sun", "Lamp"):
+        res = bpy.ops.exact_shadows.compute(light=light, targets="SELECTED", output="REPLACE")
+        assert res == {"FINISHED"}
+    assert "Exact Shadows" not in bpy.data.collections
+    assert len(s["ground"].data.polygons) > n_faces and not s["cube"].modifiers
+    V, off, cv = world_polys(sources)
+    eps = 1e-5 * float(np.linalg.norm(V.max(0) - V.min(0)))
+    for name, (a0, p0) in before.items():
+        a1, _ = _world_area_perimeter(bpy.data.objects[name])
+        assert abs(a1 - a0) <= eps * p0, (name, a0, a1)
+    lamp = np.array(bpy.data.objects["Lamp"].matrix_world)[:3, 3]
+    objs = [s["ground"], s["cube"]]
+    for attr, light in (("shadow_lit", ("sun", sun_dir())), ("shadow_lit_Lamp", ("point", lamp))):
+        res = output_arrays(objs, attr=attr)
+        n, bad, _ = check_shadows(V, off, cv, res, light, n_per_face=3, margin=2e-3)
+        assert n > 300 and bad == 0, (attr, n, bad)
+
+
 def _names():
     return sorted(o.name for o in bpy.data.objects)
 

@@ -21,6 +21,7 @@ def run(builder: Builder, direction, n_per_face=6, eps=None, min_checked=20, max
     probs = check_partition(sc, res)
     assert not probs, f"partition problems: {probs[:5]}"
     assert res.stats["fallback_faces"] == 0  # the core's own area check never needed its net
+    assert res.stats["weight_errors"] == 0  # every interior point's weights reproduce its position
     n, bad, where = check_shadows(
         sc.vertices, sc.face_offsets, sc.corner_verts, res, ("sun", direction),
         n_per_face=n_per_face, max_faces=max_faces,
