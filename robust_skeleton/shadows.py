@@ -145,6 +145,7 @@ def compute_shadows(
         lit_r = _classify(scene, light, eps, tracer, regions, verts, arr)
     with timer("merge"):
         regions, lit_r = _merge(arr, graph, verts, cyc, regions, lit_r)
+        regions, lit_r = _restore_missing(scene, light, eps, tracer, regions, lit_r, verts, arr)
     with timer("check"):
         # the invariant: the pieces of every face cover it; a face that fails is split again by a
         # fallback that cannot lose area (the lines of its segments, cut with manifold3d)
@@ -153,7 +154,7 @@ def compute_shadows(
             regions, lit_r, verts = _fallback(scene, light, eps, tracer, arr, regions, lit_r, verts,
                                               bad, sf, q0, q1)
     with timer("output"):
-        regions, lit_r = _drop_repeats(regions, lit_r, scene.n_faces)
+        regions, lit_r = _drop_repeats(regions, lit_r, scene, verts, arr)
         res = _assemble(scene, light, regions, lit_r, verts, sk, eps)
         if back_map is not None:
             face_src, corner_src = back_map
@@ -704,22 +705,43 @@ def _line_keys(q0, q1):
 
 
 # ----------------------------------------------------------------- output
-def _drop_repeats(regions: Regions, lit_r, n_faces: int):
+def _restore_missing(scene, light, eps, tracer, regions: Regions, lit_r, verts, arr):
+    """Every input face keeps at least one piece: a face the split left with none (a sliver
+    whose cycles measure zero area) comes back as its own polygon, classified like any piece."""
+    miss = np.flatnonzero(np.bincount(regions.face, minlength=scene.n_faces) == 0)
+    if miss.size == 0:
+        return regions, lit_r
+    k = scene.face_sizes[miss]
+    add = Regions(miss, np.r_[0, np.cumsum(k)],
+                  scene.corner_verts[scene.face_offsets[miss].repeat(k) + U.ragged_arange(k)],
+                  np.full(len(miss), -1))
+    lit_add = _classify(scene, light, eps, tracer, add, verts, arr)
+    face = np.concatenate([regions.face, add.face])
+    offs = np.concatenate([regions.offsets, regions.offsets[-1] + add.offsets[1:]])
+    return (Regions(face, offs, np.concatenate([regions.vids, add.vids]),
+                    np.concatenate([regions.cycle, add.cycle])), np.concatenate([lit_r, lit_add]))
+
+
+def _drop_repeats(regions: Regions, lit_r, scene, verts, arr):
     """Output polygons never repeat a vertex in a row (triangulating a loop that touches itself
-    can make a zero-area triangle (v, v, w)); pieces left with fewer than 3 corners are dropped,
-    unless they are all their face has (a degenerate input face passes through unchanged)."""
+    can make a zero-area triangle (v, v, w)); pieces left with fewer than 3 corners or with no
+    area (a triangle of three points in line) are dropped, unless they are all their face has (a
+    degenerate input face passes through unchanged)."""
     n = np.diff(regions.offsets)
     rid = np.repeat(np.arange(len(n)), n)
     nxt = np.arange(len(rid)) + 1
     nxt[regions.offsets[1:] - 1] = regions.offsets[:-1]
     rep = regions.vids == regions.vids[nxt]
-    if not rep.any():
+    _, xy = _region_xy(scene, regions, verts, arr)
+    area = 0.5 * np.abs(np.bincount(rid, weights=U.cross2(xy, xy[nxt]), minlength=len(n)))
+    flat = area <= (1e-3 * arr.eps) ** 2
+    if not (rep.any() or flat.any()):
         return regions, lit_r
     n2 = n - np.bincount(rid[rep], minlength=len(n))
-    whole = n2 < 3  # nothing left but repeats: keep the piece only if it is its face's only one
-    per_face = np.bincount(regions.face[~whole], minlength=n_faces)
+    whole = (n2 < 3) | flat  # nothing left: keep the piece only if it is its face's only one
+    per_face = np.bincount(regions.face[~whole], minlength=scene.n_faces)
     keep_r = ~whole | ((per_face[regions.face] == 0) & _first_of_face(regions.face))
-    keep_c = keep_r[rid] & (~rep | whole[rid])
+    keep_c = keep_r[rid] & (~rep | (n2 < 3)[rid])
     sizes = np.bincount(rid[keep_c], minlength=len(n))[keep_r]
     offs = np.zeros(len(sizes) + 1, dtype=np.int64)
     np.cumsum(sizes, out=offs[1:])
