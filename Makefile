@@ -13,7 +13,7 @@ PY_py313 = $(PY313)
 VPY = $(VENV_$(COLUMN))/bin/python
 RUFF_PATHS := robust_skeleton operators ui scripts tests bench __init__.py
 
-.PHONY: fuzz test test-py311 test-py313 column-py311 column-py313 matrix-all matrix-py311 matrix-py313 \
+.PHONY: exactness fuzz test test-py311 test-py313 column-py311 column-py313 matrix-all matrix-py311 matrix-py313 \
 	demo bench lint clean extension
 
 # the venv of a column: $(VENV_<column>)/.installed
@@ -45,14 +45,22 @@ matrix-py311: .venv/.installed
 matrix-py313: .venv-py313/.installed
 	EXACT_SHADOWS_PYTHONS="$(VENV_py313)/bin/python" $(VENV_py313)/bin/python -m pytest -m matrix
 
-## fuzz: the exactness fuzzer at length (tests/test_fuzz.py; make test runs 60 examples of it)
+## fuzz: the exactness fuzzer at length (tests/test_fuzz.py; make test runs 60 + 20 examples of it):
+## FUZZ_EXAMPLES scenes and FUZZ_RESPLITS re-splits, shared by FUZZ_JOBS processes (seeds SEED, SEED+1, ...)
 FUZZ_EXAMPLES ?= 5000
+FUZZ_RESPLITS ?= 500
+FUZZ_JOBS ?= 2
 FUZZ_SEED ?= $(shell date +%s)
 fuzz: $(VENV_$(COLUMN))/.installed
-	@echo "fuzz: $(FUZZ_EXAMPLES) examples, seed $(FUZZ_SEED) (failing scenes also go to out/fuzz_failures/)"
-	HYPOTHESIS_PROFILE=fuzz FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) FUZZ_FAILURES=out/fuzz_failures \
-		$(VPY) -m pytest -q tests/test_fuzz.py -k scenes_are_exact -p no:cacheprovider \
-		--hypothesis-seed=$(FUZZ_SEED) --hypothesis-show-statistics
+	@echo "fuzz: $(FUZZ_EXAMPLES) scenes + $(FUZZ_RESPLITS) re-splits in $(FUZZ_JOBS) processes, seeds $(FUZZ_SEED)+k (failing scenes also go to out/fuzz_failures/)"
+	@mkdir -p out; pids=""; for k in $$(seq 0 $$(($(FUZZ_JOBS) - 1))); do \
+		HYPOTHESIS_PROFILE=fuzz FUZZ_EXAMPLES=$$(($(FUZZ_EXAMPLES) / $(FUZZ_JOBS))) \
+		FUZZ_RESPLITS=$$(($(FUZZ_RESPLITS) / $(FUZZ_JOBS))) FUZZ_FAILURES=out/fuzz_failures \
+		$(VPY) -m pytest -q tests/test_fuzz.py -k "scenes_are_exact or resplit" -p no:cacheprovider \
+		--hypothesis-seed=$$(($(FUZZ_SEED) + k)) > out/fuzz_$$k.log 2>&1 & pids="$$pids $$!"; done; \
+	fail=0; for p in $$pids; do wait $$p || fail=1; done; \
+	for k in $$(seq 0 $$(($(FUZZ_JOBS) - 1))); do echo "seed $$(($(FUZZ_SEED) + k)):"; tail -3 out/fuzz_$$k.log; done; \
+	exit $$fail
 
 ## demo: the main job, headless, on the built-in demo scene: out/demo.blend, out/demo.png, summary
 demo: $(VENV_$(COLUMN))/.installed
@@ -61,6 +69,10 @@ demo: $(VENV_$(COLUMN))/.installed
 ## bench: benchmark table (needs ../shared/meshes for the bunny field)
 bench: $(VENV_$(COLUMN))/.installed
 	$(VPY) bench/bench.py
+
+## exactness: the oracle on real meshes sunk into a ground, low sun / oblique sun / lamp (needs ../shared/meshes)
+exactness: $(VENV_$(COLUMN))/.installed
+	$(VPY) bench/exactness_real.py
 
 lint: $(VENV_$(COLUMN))/.installed
 	$(VPY) -m ruff check $(RUFF_PATHS)

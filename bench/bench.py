@@ -2,11 +2,13 @@
 
 Usage: python bench/bench.py [scene[:light] ...]  (scenes: bunny_field forest city room; light: sun, point)
 Prints faces, silhouette edges, nodes, arcs, output faces, seconds per phase, total, peak memory,
-and the floor: Embree building its BVH and casting one shadow ray per input face.
+and the floor: Embree building its BVH and casting one shadow ray per input face; then a table of
+what came out (faces, lit faces and area, a hash of the result arrays) to compare code versions.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import resource
@@ -54,7 +56,13 @@ def one(name: str, light: str) -> dict:
     es.run(c + d * np.float32(1e-4 * sc.diagonal), d, query="OCCLUDED")
     floor = time.perf_counter() - t1
     st = res.stats
+    A = res.face_areas()
+    h = hashlib.sha1()
+    for arr in (res.face_offsets, res.corner_verts, res.lit, res.source_face, res.vertices):
+        h.update(np.ascontiguousarray(arr).tobytes())
     return dict(
+        lit_faces=int(res.lit.sum()), lit_area=float(A[res.lit].sum()), area=float(A.sum()),
+        digest=h.hexdigest()[:12],
         scene=name, light=light, faces=sc.n_faces, sil=st["silhouette_edges"], nodes=st["nodes"],
         arcs=st["arcs"], out=st["faces_out"], phases=st["seconds"], total=total,
         peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, floor=floor,
@@ -81,7 +89,7 @@ def main(argv):
         r = rows[-1]
         print(f"# {name}/{light}: {r['total']:.2f} s", file=sys.stderr)
     phases = ["setup", "intersections", "silhouettes", "nodes", "arcs", "validation", "split",
-              "classify", "merge", "output"]
+              "classify", "merge", "check", "output"]
     print("| scene | light | faces | silh. edges | nodes | arcs | faces out | "
           + " | ".join(phases) + " | total s | peak MB | Embree floor s | ratio |")
     print("|" + "---|" * (11 + len(phases)))
@@ -90,6 +98,12 @@ def main(argv):
         print(f"| {r['scene']} | {r['light']} | {r['faces']} | {r['sil']} | {r['nodes']} | {r['arcs']} | "
               f"{r['out']} | {ph} | {r['total']:.2f} | {r['peak_mb']:.0f} | {r['floor']:.3f} | "
               f"{r['total'] / r['floor']:.0f}x |")
+    # what came out, to compare runs of different code: counts, lit area, a hash of the arrays
+    print("\n| scene | light | faces out | lit faces | lit area | total area | output digest |")
+    print("|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['scene']} | {r['light']} | {r['out']} | {r['lit_faces']} | {r['lit_area']:.6f} | "
+              f"{r['area']:.6f} | {r['digest']} |")
     return 0
 
 

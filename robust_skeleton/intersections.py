@@ -74,6 +74,13 @@ def compute_ielements(scene: Scene, eps: float, tri_ids: np.ndarray) -> IElement
         common = treal[a[two], ka] & treal[b[two], kb]
         keep[two[common]] = False
     keep &= nshare < 3
+    # triangles of two input triangles that share a vertex meet there and nowhere else on a
+    # surface that does not cut itself; testing them only finds the near-contacts of nearly
+    # coplanar neighbours (within eps of each other around the shared vertex), which are not
+    # boundaries. Faces with more corners have diagonals: their triangles may share a vertex and
+    # still cross beyond it (a box face along an n-gon's diagonal), so those pairs stay.
+    fs = scene.face_sizes
+    keep &= (nshare == 0) | (fs[tface[a]] > 3) | (fs[tface[b]] > 3)
     a, b = a[keep], b[keep]
     A, B = tv[a], tv[b]
     nA = U.normalize(np.cross(A[:, 1] - A[:, 0], A[:, 2] - A[:, 0]))

@@ -353,7 +353,8 @@ def build_skeleton(
         _validate_nodes(sk, scene, light, eps, tracer, occ, sil)
     # faces seen edge-on: their boundaries are the light rays through the points where
     # silhouette edges cross their planes (the light + E + E candidates with one of their edges)
-    eo = _edge_on_segments(scene, light, eps, iel, sil, ce, ct, gid[co])
+    eo = _edge_on_segments(scene, light, eps, iel, sil, ce, ct, gid[co],
+                           (arc_edge, t0, t1, back.solid_face < 0))
     # i-edges always block: they are boundaries on both of their faces (seed 6.2.2)
     segs = Segments(
         np.concatenate([seg.face, eo.face, iel.edge_faces[:, 0], iel.edge_faces[:, 1]]),
@@ -364,7 +365,27 @@ def build_skeleton(
     return sk, segs
 
 
-def _edge_on_segments(scene: Scene, light, eps, iel: IElements, sil, ce, ct, other) -> Segments:
+def _lit_on_arcs(arcs, e, t, tol) -> np.ndarray:
+    """Whether points (silhouette edge e, parameter t) lie on a lit arc of their edge (at a node
+    within tol between two arcs, on either)."""
+    arc_edge, t0, t1, lit = arcs
+    if not len(arc_edge):
+        return np.zeros(len(e), bool)
+    o = np.lexsort((t0, arc_edge))
+    ae, a0, a1, al = arc_edge[o], t0[o], t1[o], lit[o]
+    # arcs of one edge are consecutive in (edge, t0) order; find the last arc starting before t
+    pos = np.searchsorted(ae * 4.0 + a0, e * 4.0 + t + tol, side="right") - 1
+    out = np.zeros(len(e), bool)
+    for shift in (0, -1):  # the arc holding t, and the one before it (t at a node)
+        i = pos + shift
+        ok = (i >= 0) & (i < len(ae))
+        i = np.clip(i, 0, len(ae) - 1)
+        ok &= (ae[i] == e) & (a0[i] <= t + tol) & (a1[i] >= t - tol)
+        out |= ok & al[i]
+    return out
+
+
+def _edge_on_segments(scene: Scene, light, eps, iel: IElements, sil, ce, ct, other, arcs) -> Segments:
     """Boundaries on faces that the light sees edge-on. Such a face receives no arc (every arc's
     wedge meets its plane in one light ray); its lit state changes across the light rays through
     the points where silhouette edges cross its plane. Each of those points is a light + E + E
@@ -403,6 +424,10 @@ def _edge_on_segments(scene: Scene, light, eps, iel: IElements, sil, ce, ct, oth
             ci.append(ic[ok])
             fi.append(fj[ok])
     ci, fi = U.unique_pairs(np.concatenate(ci), np.concatenate(fi))
+    # a silhouette point in shadow casts nothing (as an arc in shadow casts nothing)
+    lens = np.linalg.norm(V[E[sil[ce[ci]], 1]] - V[E[sil[ce[ci]], 0]], axis=1)
+    lit = _lit_on_arcs(arcs, ce[ci], ct[ci], eps / np.maximum(lens, 1e-300))
+    ci, fi = ci[lit], fi[lit]
     if ci.size == 0:
         return empty
     A, B = V[E[sil[ce[ci]], 0]], V[E[sil[ce[ci]], 1]]

@@ -41,7 +41,7 @@ def test_fuzz_scenes_are_exact(fs):
     _assert_exact(fs)
 
 
-@settings(max_examples=max(5, settings().max_examples // 3))
+@settings(max_examples=int(os.environ.get("FUZZ_RESPLITS", max(5, settings().max_examples // 3))))
 @given(resplit_scenes())
 def test_fuzz_resplit_is_exact(fs):
     """The output of compute_shadows, split again by another light: every piece of the first run
