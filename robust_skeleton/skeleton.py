@@ -361,6 +361,11 @@ def build_skeleton(
         np.concatenate([seg.p0, eo.p0, iel.edge_p0, iel.edge_p0]),
         np.concatenate([seg.p1, eo.p1, iel.edge_p1, iel.edge_p1]),
     )
+    # one copy of each: a face met at an edge or corner receives an arc both as a coincident
+    # receiver and from the spill across that edge, the same projection twice
+    _, first = np.unique(np.c_[segs.face, segs.p0, segs.p1], axis=0, return_index=True)
+    first = np.sort(first)
+    segs = Segments(segs.face[first], segs.p0[first], segs.p1[first])
     sk.n_crossing_pairs = n_pairs
     return sk, segs
 
