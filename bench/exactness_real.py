@@ -13,7 +13,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from bench.scenes import MESHES, _merge, ground, read_off  # noqa: E402
+from scenes import MESHES, _merge, ground, read_off  # noqa: E402  (bench/ is the script folder)
+
 from robust_skeleton import PointLight, Scene, Sun, compute_shadows  # noqa: E402
 from tests.oracle import check_partition, check_shadows  # noqa: E402
 
