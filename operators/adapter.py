@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 import bpy
 import numpy as np
 
+from ..robust_skeleton import grouping as G
+
 GEOMETRY_TYPES = {"MESH", "CURVE", "FONT", "SURFACE", "META", "CURVES"}
 
 # attribute data types -> (foreach property, components, numpy dtype)
@@ -203,7 +205,7 @@ def write_results(res, items_used, vo, fo, co, opts) -> list:
         faces = np.flatnonzero(fmask)
         sizes = np.diff(res.face_offsets)[faces]
         offs = np.r_[0, np.cumsum(sizes)]
-        oc = (res.face_offsets[faces].repeat(sizes) + _ragged(sizes))  # output corners used
+        oc = G.csr_gather(res.face_offsets, faces)[0]  # output corners used
         used_v, cv_local = np.unique(res.corner_verts[oc], return_inverse=True)
         Mw = np.array(src.matrix_world, dtype=np.float64)
         Minv = np.linalg.inv(Mw)
@@ -283,18 +285,9 @@ def write_results(res, items_used, vo, fo, co, opts) -> list:
     return out
 
 
-def _ragged(counts):
-    counts = np.asarray(counts, dtype=np.int64)
-    if counts.sum() == 0:
-        return np.zeros(0, np.int64)
-    return np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-
-
 def _interp(w, out_corners, per_corner, c0, is_float):
     """Values at output corners from values at the source face's input corners."""
-    s, e = w.offsets[out_corners], w.offsets[out_corners + 1]
-    cnt = e - s
-    idx = np.repeat(s, cnt) + _ragged(cnt)
+    idx, cnt = G.csr_gather(w.offsets, out_corners)
     src = w.corners[idx] - c0
     ww = w.weights[idx]
     if is_float:
@@ -325,7 +318,7 @@ def _edge_attr(me, name, dt, ks, items_used, res, used_v, nw, first_c, sec_c, vc
     pa, pb = MEv[:, 0], MEv[:, 1]
     A1, B1, A2, B2 = a[pa], b[pa], a[pb], b[pb]
     # the input edge (u, v) the output edge may lie on
-    u = np.where(B1 >= 0, A1, A1)
+    u = A1.copy()
     v = np.where(B1 >= 0, B1, np.where(B2 >= 0, np.where(A2 == A1, B2, A2), A2))
     u = np.where((B1 < 0) & (B2 >= 0) & (A1 != A2) & (A1 != B2), -3, u)
 
@@ -347,3 +340,17 @@ def _edge_attr(me, name, dt, ks, items_used, res, used_v, nw, first_c, sec_c, vc
         hit = ok & (ek[o][i] == q)
         vals[hit] = at[2][o[i[hit]]]
     _set_attr(me, name, "EDGE", dt, vals)
+
+
+def wire_object(context, name: str, V: np.ndarray, E: np.ndarray, coll=None):
+    """A new wire-display object of vertices V (n,3) and edges E (m,2), linked to ``coll``."""
+    me = bpy.data.meshes.new(name)
+    me.vertices.add(len(V))
+    me.vertices.foreach_set("co", np.asarray(V, np.float32).ravel())
+    me.edges.add(len(E))
+    me.edges.foreach_set("vertices", np.asarray(E, np.int32).ravel())
+    me.update()
+    ob = bpy.data.objects.new(me.name, me)
+    ob.display_type = "WIRE"
+    (coll or context.scene.collection).objects.link(ob)
+    return ob

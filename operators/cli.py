@@ -12,7 +12,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--output", required=True, help="where to save the resulting .blend")
     p.add_argument("--eps", type=float, default=0.0, help="robustness length; 0 = automatic")
     p.add_argument("--targets", default="VISIBLE", choices=["VISIBLE", "SELECTED", "ALL"])
-    p.add_argument("--mode", default="NEW", choices=["NEW", "REPLACE"], help="new objects or replace data")
+    p.add_argument("--output-mode", "--mode", dest="output_mode", default="NEW", choices=["NEW", "REPLACE"],
+                   help="the operator's Output setting: new objects, or replace the source meshes")
     p.add_argument("--lit-attribute", default="shadow_lit")
     p.add_argument("--boundary-attribute", default="shadow_boundary")
     p.add_argument("--show-skeleton", action="store_true")
@@ -35,7 +36,7 @@ def run(argv, context=None) -> int:
     def progress(msg):
         print(f"[exact_shadows] {msg}", flush=True)
 
-    opts = Options(a.light, a.eps, a.targets, a.mode, a.lit_attribute, "shadow_facing",
+    opts = Options(a.light, a.eps, a.targets, a.output_mode, a.lit_attribute, "shadow_facing",
                    a.boundary_attribute, a.show_skeleton)
     try:
         run_job(ctx, opts, progress)

@@ -10,8 +10,9 @@ from dataclasses import dataclass
 import bpy
 import numpy as np
 
-from ..robust_skeleton import PointLight, Scene, Sun, compute_shadows
-from .adapter import JobError, check_items, concat, read_scene, write_results
+from ..robust_skeleton import Scene, compute_shadows
+from ..robust_skeleton.lights import LIGHTS
+from .adapter import JobError, check_items, concat, read_scene, wire_object, write_results
 
 COLLECTION = "Exact Shadows"
 
@@ -62,7 +63,7 @@ def find_light(context, name: str):
         ob = context.view_layer.objects.active
         if ob is None or ob.type != "LIGHT":
             lights = [o for o in scene.objects if o.type == "LIGHT"]
-            usable = [o for o in lights if o.data.type in {"SUN", "POINT"}]
+            usable = [o for o in lights if o.data.type in LIGHTS]
             if len(usable) == 1 or (len(lights) == 1):
                 ob = (usable or lights)[0]
             elif not lights:
@@ -71,16 +72,13 @@ def find_light(context, name: str):
                 names = ", ".join(sorted(o.name for o in (usable or lights)))
                 raise JobError(f"Several lights ({names}): make one active or name it")
     kind = ob.data.type
-    if kind in {"SPOT", "AREA"}:
+    if kind not in LIGHTS:
+        supported = " and ".join(f"{c.label}s" for c in LIGHTS.values())
         raise JobError(
-            f"Light '{ob.name}' is a{'n' if kind == 'AREA' else ''} {kind.lower()} lamp: only suns and "
-            "point lamps are supported (spot and area lamps are not supported yet)"
+            f"Light '{ob.name}' is a{'n' if kind[0] in 'AEIOU' else ''} {kind.lower()} lamp: only "
+            f"{supported} are supported ({kind.lower()} lamps are not supported yet)"
         )
-    M = np.array(ob.matrix_world, dtype=np.float64)
-    if kind == "SUN":
-        d = -M[:3, 2]
-        return ob, Sun(tuple(d / np.linalg.norm(d)))
-    return ob, PointLight(tuple(M[:3, 3]))
+    return ob, LIGHTS[kind].from_matrix(np.array(ob.matrix_world, dtype=np.float64))
 
 
 def _unique_name(existing, base: str, light_name: str) -> str:
@@ -225,21 +223,5 @@ def _locate(msg: str, used, vo, fo) -> str:
 def _skeleton_object(context, res, light_ob, coll):
     """The skeleton's nodes and arcs as a wire object: arcs along silhouettes, and their cuts by
     the end blockers (the shadow boundaries)."""
-    sk = res.skeleton
-    P = sk.node_point
-    ep = sk.arc_end_points
-    has = np.isfinite(ep).all(axis=(1, 2)) if ep is not None and len(ep) else np.zeros(0, bool)
-    V = np.concatenate([P, ep[has].reshape(-1, 3)]) if has.any() else P
-    E1 = sk.arc_nodes if sk.arc_nodes is not None else np.zeros((0, 2), int)
-    E2 = len(P) + np.arange(2 * int(has.sum())).reshape(-1, 2)
-    E = np.concatenate([E1, E2]).astype(np.int32)
-    me = bpy.data.meshes.new(f"{light_ob.name}_skeleton")
-    me.vertices.add(len(V))
-    me.vertices.foreach_set("co", V.astype(np.float32).ravel())
-    me.edges.add(len(E))
-    me.edges.foreach_set("vertices", E.ravel())
-    me.update()
-    ob = bpy.data.objects.new(me.name, me)
-    ob.display_type = "WIRE"
-    (coll or context.scene.collection).objects.link(ob)
-    return ob
+    V, E = res.skeleton.wire()
+    return wire_object(context, f"{light_ob.name}_skeleton", V, E, coll)

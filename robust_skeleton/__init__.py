@@ -3,13 +3,16 @@
 Pure numpy + embreex + manifold3d; no bpy. Arrays in and out, in Blender's mesh layout.
 """
 
-from .lights import PointLight, Sun
+from .lights import LIGHTS, Light, PointLight, Sun
+from .pipeline import compute_shadows, default_eps
+from .result import Cancelled, CornerWeights, ShadowResult
 from .scene import Scene
-from .shadows import Cancelled, CornerWeights, ShadowResult, compute_shadows, default_eps
 from .skeleton import Skeleton
 
 __all__ = [
+    "LIGHTS",
     "Cancelled",
+    "Light",
     "CornerWeights",
     "PointLight",
     "Scene",

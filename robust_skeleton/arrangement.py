@@ -8,7 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _util as U
+from . import grouping as G
 from .scene import Scene
+from .tolerances import Tolerances
 
 
 @dataclass
@@ -54,7 +56,7 @@ def _point_in_polygon(scene: Scene, face: np.ndarray, xy: np.ndarray, c2d: np.nd
     """Even-odd inside test and distance to the boundary of points in their faces' polygons."""
     k = scene.face_sizes[face]
     rep = np.repeat(np.arange(len(face)), k)
-    c = scene.face_offsets[face][rep] + U.ragged_arange(k)
+    c = scene.face_offsets[face][rep] + G.ragged_arange(k)
     a = c2d[c]
     b = c2d[scene.corner_next[c]]
     p = xy[rep]
@@ -90,22 +92,24 @@ def _merge_close(face: np.ndarray, xy: np.ndarray, g: float) -> np.ndarray:
         else:
             k = np.stack([face, q[:, 0], q[:, 1]], axis=1)
             keys.append(np.unique(k, axis=0, return_inverse=True)[1].ravel())
-    for _ in range(64):
+    for _ in range(Tolerances.merge_rounds):
         old = lab
         for inv in keys:
             m = np.full(int(inv.max()) + 1, n, dtype=np.int64)
             np.minimum.at(m, inv, lab)
             lab = m[inv]
+        lab = lab[lab]  # pointer jumping: a chain of close points converges in log rounds
         if np.array_equal(lab, old):
-            break
-    return lab
+            return lab
+    raise RuntimeError(f"merging points within eps did not converge in {Tolerances.merge_rounds} rounds "
+                       f"({n} points); please report this scene")
 
 
 def _along_boundary(scene: Scene, face, A, B, c2d, eps):
     """Sub-edges AB that run along one edge of their face (both ends within eps of it)."""
     k = scene.face_sizes[face]
     rep = np.repeat(np.arange(len(face)), k)
-    c = scene.face_offsets[face][rep] + U.ragged_arange(k)
+    c = scene.face_offsets[face][rep] + G.ragged_arange(k)
     a = c2d[c]
     ab = c2d[scene.corner_next[c]] - a
     L2 = np.maximum(U.rowdot(ab, ab), 1e-300)
@@ -135,7 +139,7 @@ class Arrangement:
         c2d = self.c2d
         faces = np.unique(seg_face)
         k = sc.face_sizes[faces]
-        bc = sc.face_offsets[np.repeat(faces, k)] + U.ragged_arange(k)  # boundary corners
+        bc = sc.face_offsets[np.repeat(faces, k)] + G.ragged_arange(k)  # boundary corners
         nb, nc = len(bc), len(seg_face)
         it_face = np.concatenate([sc.corner_face[bc], seg_face])
         it_p0 = np.concatenate([c2d[bc], q0])
@@ -148,13 +152,12 @@ class Arrangement:
         np.minimum.at(lo, it_face, np.minimum(it_p0, it_p1))
         np.maximum.at(hi, it_face, np.maximum(it_p0, it_p1))
         ext = np.max(hi - lo, axis=1)
-        G = np.clip(np.ceil(np.sqrt(nitems / 2.0)), 1, 256)
-        h = np.where(np.isfinite(ext), np.maximum(ext / G, eps), 1.0)
+        ngrid = np.clip(np.ceil(np.sqrt(nitems / 2.0)), 1, 256)
+        h = np.where(np.isfinite(ext), np.maximum(ext / ngrid, eps), 1.0)
         s, ix, iy = U.segment_cells_2d(
             it_p0, it_p1, lo[it_face] - eps, h[it_face], np.full(len(it_face), eps)
         )
-        M = np.int64(1 << 20)
-        key = (it_face[s] * M + ix) * M + iy
+        key = G.pack_keys(it_face[s], ix, iy, bounds=(sc.n_faces, 1 << 20, 1 << 20))
         # ---- points: constraint end points, face corners, crossings
         n_pts0 = 2 * nc
         pt_face = [seg_face, seg_face]
@@ -163,7 +166,7 @@ class Arrangement:
         pt_face.append(sc.corner_face[bc])
         pt_xy.append(c2d[bc])
         # boundary item end point ids: the next corner's point (same face)
-        pos_in_face = U.ragged_arange(k)
+        pos_in_face = G.ragged_arange(k)
         kk = np.repeat(k, k)
         nxt_local = np.where(pos_in_face + 1 == kk, -pos_in_face, 1)
         end_pid_b = corner_pid + nxt_local
@@ -171,7 +174,7 @@ class Arrangement:
         item_pid1 = np.concatenate([end_pid_b, nc + np.arange(nc)])
         n_pts = n_pts0 + nb
         rec_item, rec_t, rec_pid = [], [], []
-        for A, B in U.pairs_in_groups_chunked(key, s):
+        for A, B in G.pairs_in_groups_chunked(key, s):
             keep = ~(is_b[A] & is_b[B])
             A, B = A[keep], B[keep]
             P0, P1 = it_p0[A], it_p1[A]
@@ -289,7 +292,7 @@ class Arrangement:
         # (T-junctions and crossings within eps are snapped), and two ends of segments that meet
         # at a node, left a fraction of eps apart, would leave a sliver edge that breaks the
         # planar embedding (a piece of a re-split n-gon then keeps no boundary at all)
-        lab = _merge_close(pt_face[rest], pt_xy[rest], eps * 2.0)
+        lab = _merge_close(pt_face[rest], pt_xy[rest], Tolerances(eps).merge_points)
         ul, first, inv = np.unique(lab, return_index=True, return_inverse=True)
         pid_final[rest] = n0 + n_split + inv.ravel()
         inner_face = pt_face[rest[first]]
@@ -317,7 +320,7 @@ class Arrangement:
         cl_last = np.searchsorted(cl_e, e_b, side="right")
         cnt = cl_last - cl_first - 1
         rr = np.repeat(np.arange(len(bcs)), cnt)
-        j = cl_first[rr] + U.ragged_arange(cnt)
+        j = cl_first[rr] + G.ragged_arange(cnt)
         bu, bv = cl_vid[j], cl_vid[j + 1]
         bface = sc.corner_face[bcs][rr]
         gface = np.concatenate([bface, sface])
@@ -342,7 +345,7 @@ class Arrangement:
         fpos = np.searchsorted(faces, face)
         kk = k[fpos]
         rep = np.repeat(np.arange(len(pid)), kk)
-        item = start[fpos].repeat(kk) + U.ragged_arange(kk)
+        item = start[fpos].repeat(kk) + G.ragged_arange(kk)
         ab = b[item] - a[item]
         L2 = np.maximum(U.rowdot(ab, ab), 1e-300)
         t = np.clip(U.rowdot(xy[rep] - a[item], ab) / L2, 0, 1)
@@ -357,7 +360,7 @@ class Arrangement:
         f, u, v, con = graph.face, graph.u, graph.v, graph.constraint
         eidx = np.arange(len(f))
         NV = np.int64(verts.n + 1)
-        for _ in range(10000):
+        for _ in range(Tolerances.prune_rounds + 1):
             ku = f * NV + u
             kv = f * NV + v
             allk = np.concatenate([ku, kv])
@@ -368,6 +371,8 @@ class Arrangement:
             dead = (du < 2) | (dv < 2)
             if not dead.any():
                 break
+            if _ == Tolerances.prune_rounds:
+                raise RuntimeError("pruning dangling split edges did not converge; please report this scene")
             k_ = ~dead
             f, u, v, con, eidx = f[k_], u[k_], v[k_], con[k_], eidx[k_]
         m = len(f)

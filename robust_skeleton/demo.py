@@ -1,7 +1,7 @@
 """Built-in demo scene (ground, boxes, a sphere, a table, a sun at 15:00), shadows, summary.
 
 Run: ``python -m robust_skeleton.demo --out out`` (``make demo``). Writes ``out/demo.obj`` with
-materials ``lit`` and ``shadow`` and prints the summary.
+groups and materials ``lit`` and ``shadowed``, the plan ``out/demo_plan.svg``, and prints the summary.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import os
 import numpy as np
 
 from . import Scene, Sun, compute_shadows
+from .export import write_obj, write_svg
 
 
 def sun_direction(hour: float = 15.0, latitude: float = 48.85, day_of_year: int = 172) -> np.ndarray:
@@ -65,20 +66,6 @@ def demo_scene() -> tuple[np.ndarray, list[list[int]]]:
     return np.array(V, float), F
 
 
-def write_obj(path: str, res) -> None:
-    """OBJ with two materials (lit, shadow)."""
-    with open(path, "w") as f:
-        f.write("# Exact Shadows demo\nmtllib demo.mtl\n")
-        np.savetxt(f, res.vertices, fmt="v %.9g %.9g %.9g")
-        for state, name in ((True, "lit"), (False, "shadow")):
-            f.write(f"usemtl {name}\n")
-            for i in np.flatnonzero(res.lit == state):
-                c = res.corner_verts[res.face_offsets[i] : res.face_offsets[i + 1]] + 1
-                f.write("f " + " ".join(map(str, c)) + "\n")
-    with open(os.path.join(os.path.dirname(path), "demo.mtl"), "w") as f:
-        f.write("newmtl lit\nKd 0.95 0.85 0.6\nnewmtl shadow\nKd 0.15 0.18 0.3\n")
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", default="out")
@@ -89,7 +76,8 @@ def main(argv=None) -> int:
     d = sun_direction(a.hour)
     res = compute_shadows(scene, Sun(tuple(d)))
     os.makedirs(a.out, exist_ok=True)
-    write_obj(os.path.join(a.out, "demo.obj"), res)
+    write_obj(os.path.join(a.out, "demo.obj"), res, title="Exact Shadows demo")
+    plan_shadow = write_svg(os.path.join(a.out, "demo_plan.svg"), res)
     A = res.face_areas()
     ground = res.source_face < 100
     st = res.stats
@@ -99,7 +87,8 @@ def main(argv=None) -> int:
     print(f"ground: {A[ground].sum():.3f} m2, in shadow {A[ground & ~res.lit].sum():.3f} m2 "
           f"({100 * A[ground & ~res.lit].sum() / A[ground].sum():.2f} %)")
     print(f"all faces lit {100 * A[res.lit].sum() / A.sum():.2f} %, {st['total_seconds']:.3f} s")
-    print(f"wrote {os.path.join(a.out, 'demo.obj')}")
+    print(f"plan: the shadowed faces projected on the ground cover {plan_shadow:.3f} m2")
+    print(f"wrote {os.path.join(a.out, 'demo.obj')} and {os.path.join(a.out, 'demo_plan.svg')}")
     return 0
 
 

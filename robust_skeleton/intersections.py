@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _util as U
+from . import grouping as G
 from .scene import Scene
 
 
@@ -19,14 +20,13 @@ class IElements:
     vert_edge: np.ndarray  # (v,) scene edge id of each i-vertex
     vert_t: np.ndarray  # (v,) parameter along the edge (edges[:,0] -> edges[:,1])
     vert_face: np.ndarray  # (v,) the face pierced
-    n_pairs_tested: int
 
 
 def _grid_pairs(tv: np.ndarray, ids: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
     lo = tv[ids].min(1) - eps
     hi = tv[ids].max(1) + eps
     item, key, _, _ = U.box_cells(lo, hi)
-    a, b = U.pairs_in_groups(key, item)
+    a, b = G.pairs_in_groups(key, item)
     # bounding boxes must overlap
     ok = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
     return ids[a[ok]], ids[b[ok]]
@@ -152,5 +152,4 @@ def compute_ielements(scene: Scene, eps: float, tri_ids: np.ndarray) -> IElement
         np.concatenate(vE),
         np.concatenate(vT),
         np.concatenate(vF),
-        int(len(a)),
     )

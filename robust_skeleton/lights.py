@@ -1,8 +1,13 @@
-"""Lights as skeleton generators: the sun fixes the line direction, a point lamp fixes a point."""
+"""Lights as skeleton generators: the sun fixes the line direction, a point lamp fixes a point.
+
+:class:`Light` is what the pipeline asks of a light; :data:`LIGHTS` maps Blender's light types to
+the classes that implement it, the one list the operator, the job, the panel and
+``compute_shadows`` read (a spot lamp would be one more class here and one more entry there)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -30,11 +35,75 @@ def _closest_on_edge(G, dirs, A, B):
     return np.where(ok, t, np.nan), dist
 
 
+@runtime_checkable
+class Light(Protocol):
+    """What the pipeline asks of a light, for arrays of points P (n,3) and so on."""
+
+    blender_type: ClassVar[str]  # Blender's light type ("SUN", "POINT")
+    label: ClassVar[str]  # for messages ("sun", "point lamp")
+
+    @classmethod
+    def from_matrix(cls, M: np.ndarray) -> Light:
+        """The light of a Blender light object with world matrix M (4,4)."""
+        ...
+
+    def travel(self, P: np.ndarray) -> np.ndarray:
+        """Unit direction the light travels at each point (n,3)."""
+        ...
+
+    def distance(self, P: np.ndarray) -> np.ndarray:
+        """Distance from each point back to the light along the ray (inf for a sun)."""
+        ...
+
+    def plane_side(self, normals: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """n . travel for planes (normal, point), up to a positive factor: the light sees the
+        side the normal points to when negative."""
+        ...
+
+    def wedge_normals(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Normal of the plane holding all light rays that meet segment ab."""
+        ...
+
+    def generator_equations(self) -> np.ndarray:
+        """Linear Pluecker equations of the light's line set (the light as a generator, 5.3)."""
+        ...
+
+    def generator_equations_normalized(self, center: np.ndarray, scale: float) -> np.ndarray:
+        """The same equations in coordinates centred on ``center`` and scaled by ``scale``."""
+        ...
+
+    def edge_on(self, normals: np.ndarray, points: np.ndarray, diam: np.ndarray, eps: float) -> np.ndarray:
+        """Planes (normal, point; faces of diameter diam) that the light sees edge-on, within eps."""
+        ...
+
+    def same_ray(self, P: np.ndarray, Q: np.ndarray) -> np.ndarray:
+        """Whether P and Q lie on the same side of the light on their common line (always for a sun)."""
+        ...
+
+    def project_to_edge(self, G: np.ndarray, A: np.ndarray, B: np.ndarray):
+        """Parameter on AB met by the light line through G (nan if none), and that line's distance
+        to AB."""
+        ...
+
+    def chart_segments(self, p0: np.ndarray, p1: np.ndarray, eps: float):
+        """Segments p0p1 in the 2-D charts of direction space (a plane for a sun, a cube map for a
+        lamp): (segment index, (chart, start), (chart, end), padding) per chart piece."""
+        ...
+
+
 @dataclass(frozen=True)
 class Sun:
     """A directional light. ``direction`` is the way the light travels (Blender: the sun's local -Z)."""
 
     direction: tuple[float, float, float]
+    blender_type: ClassVar[str] = "SUN"
+    label: ClassVar[str] = "sun"
+
+    @classmethod
+    def from_matrix(cls, M: np.ndarray) -> Sun:
+        """A Blender sun shines along its local -Z."""
+        d = -np.asarray(M, dtype=np.float64)[:3, 2]
+        return cls(tuple(d / np.linalg.norm(d)))
 
     def __post_init__(self):
         d = np.asarray(self.direction, dtype=np.float64).reshape(-1)
@@ -93,15 +162,19 @@ class Sun:
         z = np.zeros(n, dtype=np.int64)
         return np.arange(n), (z, p0 @ B), (z, p1 @ B), np.full(n, eps)
 
-    def key(self) -> str:
-        return "sun"
-
 
 @dataclass(frozen=True)
 class PointLight:
     """A point lamp at ``position``: a vertex that belongs to no face and never blocks."""
 
     position: tuple[float, float, float]
+    blender_type: ClassVar[str] = "POINT"
+    label: ClassVar[str] = "point lamp"
+
+    @classmethod
+    def from_matrix(cls, M: np.ndarray) -> PointLight:
+        """A Blender point lamp sits at its object's origin."""
+        return cls(tuple(np.asarray(M, dtype=np.float64)[:3, 3]))
 
     def __post_init__(self):
         p = np.asarray(self.position, dtype=np.float64).reshape(-1)
@@ -194,5 +267,6 @@ class PointLight:
         ch = np.concatenate(ch)
         return np.concatenate(idx), (ch, np.concatenate(c0)), (ch, np.concatenate(c1)), np.concatenate(pad)
 
-    def key(self) -> str:
-        return "point"
+
+# Blender light type -> the class implementing Light for it: the one list of supported lights
+LIGHTS: dict[str, type[Light]] = {cls.blender_type: cls for cls in (Sun, PointLight)}

@@ -15,7 +15,6 @@ _GAMMA = 16 * np.finfo(np.float64).eps
 
 # stab classes (seed 5.5.2)
 MISS, FULL, EDGE, VERTEX, MULTI = 0, 1, 2, 3, 4
-STAB_NAMES = {MISS: "miss", FULL: "FullStab", EDGE: "EdgeStab", VERTEX: "VertexStab", MULTI: "MultiStab"}
 
 
 def plucker(p: np.ndarray, u: np.ndarray) -> np.ndarray:

@@ -10,12 +10,10 @@ from embreex import rtcore_scene as rtcs
 from embreex.mesh_construction import TriangleMesh
 
 from . import _util as U
+from . import grouping as G
 from . import predicates as P
 from .scene import Scene
-
-# angular gap (radians) below which the slices around a grazed ray count as closed: slices are
-# thick (seed 5.5.7), and a 3 degree gap is far narrower than eps at a few eps from the ray
-FAN_GAP = 0.05
+from .tolerances import Tolerances
 
 
 @dataclass
@@ -51,7 +49,7 @@ class _TriangleGrid:
         n = ih - il + 1
         cnt = np.prod(n, axis=1)
         q = np.repeat(np.arange(len(P)), cnt)
-        k = U.ragged_arange(cnt)
+        k = G.ragged_arange(cnt)
         nx, ny = n[q, 0], n[q, 1]
         cx = il[q, 0] + k % nx
         cy = il[q, 1] + (k // nx) % ny
@@ -61,8 +59,8 @@ class _TriangleGrid:
         hi = np.searchsorted(self.key, key, side="right")
         c = hi - lo
         qq = np.repeat(q, c)
-        tt = self.tri[np.repeat(lo, c) + U.ragged_arange(c)]
-        return U.unique_pairs(qq, tt)
+        tt = self.tri[np.repeat(lo, c) + G.ragged_arange(c)]
+        return G.unique_pairs(qq, tt)
 
 
 class Tracer:
@@ -134,7 +132,7 @@ class Tracer:
         gr, gf, gt, gc, ge, gtt = [], [], [], [], [], []
         active = np.flatnonzero(tmax > tmin)
         tcur = tmin.copy()
-        step = 0.25 * self.eps
+        step = Tolerances(self.eps).march_step
         it = 0
         while active.size and it < max_iter:
             it += 1
@@ -231,8 +229,8 @@ class Tracer:
         tmin = np.broadcast_to(np.asarray(tmin, dtype=np.float64), (r,))
         tmax = np.broadcast_to(np.asarray(tmax, dtype=np.float64), (r,))
         X = O[gray] + D[gray] * gt[:, None]
-        q, tri = self.grid.near(X, 2 * eps)
-        ray, tri = U.unique_pairs(gray[q], tri)
+        q, tri = self.grid.near(X, Tolerances(eps).near_surface)
+        ray, tri = G.unique_pairs(gray[q], tri)
         if ignore is not None:
             f = self.tri_face[tri]
             keep = (group[f] if group is not None else f) != ignore[ray]
@@ -257,7 +255,7 @@ class Tracer:
         start, width = P.stab_slices(O[ray], D[ray], T, cls, elem, eps)
         ok = width > 0
         uniq, grp = np.unique(ray[ok], return_inverse=True)
-        cov = P.slices_cover(grp.ravel(), start[ok], width[ok], len(uniq), tol=FAN_GAP)
+        cov = P.slices_cover(grp.ravel(), start[ok], width[ok], len(uniq), tol=Tolerances(self.eps).fan_gap)
         out[uniq[cov]] = True
         return out
 
@@ -270,11 +268,11 @@ class Tracer:
         if len(rays) == 0 or self.empty:
             return z, z
         X = O[rays] + D[rays] * t[:, None]
-        q, tri = self.grid.near(X, 2 * self.eps)
+        q, tri = self.grid.near(X, Tolerances(self.eps).near_surface)
         T = self.tri_v[tri]
         n = U.normalize(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]))
-        near = np.abs(U.rowdot(X[q] - T[:, 0], n)) <= 2 * self.eps
+        near = np.abs(U.rowdot(X[q] - T[:, 0], n)) <= Tolerances(self.eps).near_surface
         q, tri, T = q[near], tri[near], T[near]
         cls, _ = P.classify_stab(O[rays[q]], D[rays[q]], T, self.tri_real[tri], self.eps)
         ok = cls != P.MISS
-        return U.unique_pairs(q[ok], self.tri_face[tri[ok]])
+        return G.unique_pairs(q[ok], self.tri_face[tri[ok]])

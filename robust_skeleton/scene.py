@@ -7,6 +7,7 @@ from functools import cached_property
 import numpy as np
 
 from . import _util as U
+from . import grouping as G
 
 
 class Scene:
@@ -64,8 +65,7 @@ class Scene:
         if not polys:
             raise ValueError("the scene is empty: it has no faces")
         sizes = np.array([len(p) for p in polys], dtype=np.int64)
-        off = np.zeros(len(polys) + 1, dtype=np.int64)
-        np.cumsum(sizes, out=off[1:])
+        off = G.offsets_from_sizes(sizes)
         cv = np.fromiter((i for p in polys for i in p), dtype=np.int64, count=int(off[-1]))
         return cls(vertices, off, cv)
 

@@ -10,18 +10,19 @@ blocker (and by any face it grazes on the way), giving one shadow-boundary segme
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from . import _util as U
+from . import grouping as G
 from . import predicates as PR
 from .intersections import IElements
 from .raycast import Tracer
 from .scene import Scene
+from .tolerances import Tolerances
 
 NODE_VERTEX, NODE_EE, NODE_IVERTEX = 0, 1, 2
-NODE_KIND_NAMES = {NODE_VERTEX: "light+V", NODE_EE: "light+E+E", NODE_IVERTEX: "light+iV"}
 
 
 @dataclass
@@ -46,16 +47,16 @@ class Skeleton:
     node_kind: np.ndarray
     node_other: np.ndarray
     node_n_generators: np.ndarray
-    node_start_blocker: np.ndarray = field(default=None)
-    node_end_blocker: np.ndarray = field(default=None)
-    node_start_point: np.ndarray = field(default=None)
-    node_end_point: np.ndarray = field(default=None)
-    node_valid: np.ndarray = field(default=None)
-    arc_edge: np.ndarray = field(default=None)
-    arc_nodes: np.ndarray = field(default=None)
-    arc_start_blocker: np.ndarray = field(default=None)
-    arc_end_blocker: np.ndarray = field(default=None)
-    arc_end_points: np.ndarray = field(default=None)
+    node_start_blocker: np.ndarray
+    node_end_blocker: np.ndarray
+    node_start_point: np.ndarray
+    node_end_point: np.ndarray
+    node_valid: np.ndarray
+    arc_edge: np.ndarray
+    arc_nodes: np.ndarray
+    arc_start_blocker: np.ndarray
+    arc_end_blocker: np.ndarray
+    arc_end_points: np.ndarray
     n_candidate_nodes: int = 0
     n_crossing_pairs: int = 0
 
@@ -65,7 +66,17 @@ class Skeleton:
 
     @property
     def n_arcs(self) -> int:
-        return 0 if self.arc_edge is None else len(self.arc_edge)
+        return len(self.arc_edge)
+
+    def wire(self) -> tuple[np.ndarray, np.ndarray]:
+        """The skeleton as a wire: vertices (nodes, then the ends of each arc's cut by its end
+        blocker) and edge vertex pairs (the arcs along silhouettes, then the shadow boundaries)."""
+        P = self.node_point
+        ep = self.arc_end_points
+        has = np.isfinite(ep).all(axis=(1, 2)) if len(ep) else np.zeros(0, bool)
+        V = np.concatenate([P, ep[has].reshape(-1, 3)])
+        E2 = len(P) + np.arange(2 * int(has.sum())).reshape(-1, 2)
+        return V, np.concatenate([self.arc_nodes.reshape(-1, 2), E2]).astype(np.int64)
 
 
 @dataclass
@@ -171,8 +182,8 @@ class _ChartGrid:
         hi = np.searchsorted(self.kg, ks, side="right")
         cnt = hi - lo
         a = np.repeat(cs[es], cnt)
-        b = self.ig[np.repeat(lo, cnt) + U.ragged_arange(cnt)]
-        return U.unique_pairs(a, b)
+        b = self.ig[np.repeat(lo, cnt) + G.ragged_arange(cnt)]
+        return G.unique_pairs(a, b)
 
 
 def _crossings(scene, light, sil, gp0, gp1, gid, eps, chunk=4000):
@@ -293,10 +304,6 @@ def build_skeleton(
         node_ngen = np.bincount(cl, minlength=ncl) + 2
         ea, eb = V[E[sil[node_edge], 0]], V[E[sil[node_edge], 1]]
         node_point = ea + (eb - ea) * node_t[:, None]
-    sk = Skeleton(
-        E[sil], sil, node_edge, node_t, node_point, node_kind, node_other, node_ngen,
-        n_candidate_nodes=int(n_cand),
-    )
     with timer("arcs"):
         # arcs: consecutive nodes along each silhouette edge
         same_e = node_edge[1:] == node_edge[:-1]
@@ -308,18 +315,14 @@ def build_skeleton(
         B = V[E[sil[arc_edge], 1]]
         M = A + (B - A) * (0.5 * (t0 + t1))[:, None]
         # the arc's middle line, moved eps/2 to the free side of the silhouette edge
-        O = _free_offset(light, M, B - A, occ[arc_edge], 0.5 * eps)
+        O = _free_offset(light, M, B - A, occ[arc_edge], Tolerances(eps).free_offset)
         back = tracer.trace(O, -light.travel(O), 0.0, light.distance(O) - eps)
         lit = back.solid_face < 0
         fwd_idx = np.flatnonzero(lit)
         Of = O[fwd_idx]
         fw = tracer.trace(Of, light.travel(Of), 0.0, np.inf)
-        sk.arc_edge = arc_edge
-        sk.arc_nodes = arc_nodes
-        sk.arc_start_blocker = back.solid_face
         end_b = np.full(len(a0), -1, dtype=np.int64)
         end_b[fwd_idx] = fw.solid_face
-        sk.arc_end_blocker = end_b
         # receivers of each lit arc: its end blocker and every face grazed before it, with every
         # other face met at the same point (coincident and overlapping faces)
         hit = np.flatnonzero(fw.solid_face >= 0)
@@ -341,16 +344,15 @@ def build_skeleton(
         P1 = A[rec_arc] + (B - A)[rec_arc] * t1[rec_arc, None]
         X0, ok0 = _project_to_face(scene, light, P0, rec_face)
         X1, ok1 = _project_to_face(scene, light, P1, rec_face)
-        ok = ok0 & ok1 & (np.linalg.norm(X1 - X0, axis=1) > 0.5 * eps)
+        ok = ok0 & ok1 & (np.linalg.norm(X1 - X0, axis=1) > Tolerances(eps).min_segment)
         seg = Segments(rec_face[ok], X0[ok], X1[ok])
         seg = _spill_to_neighbours(scene, light, eps, seg, P0[ok], P1[ok])
         ep = np.full((len(a0), 2, 3), np.nan)
         okk = ok[:nsol]
         ep[rec_arc[:nsol][okk], 0] = X0[:nsol][okk]
         ep[rec_arc[:nsol][okk], 1] = X1[:nsol][okk]
-        sk.arc_end_points = ep
     with timer("validation"):
-        _validate_nodes(sk, scene, light, eps, tracer, occ, sil)
+        node_lines = _validate_nodes(node_point, node_edge, scene, light, eps, tracer, occ, sil)
     # faces seen edge-on: their boundaries are the light rays through the points where
     # silhouette edges cross their planes (the light + E + E candidates with one of their edges)
     eo = _edge_on_segments(scene, light, eps, iel, sil, ce, ct, gid[co],
@@ -366,7 +368,11 @@ def build_skeleton(
     _, first = np.unique(np.c_[segs.face, segs.p0, segs.p1], axis=0, return_index=True)
     first = np.sort(first)
     segs = Segments(segs.face[first], segs.p0[first], segs.p1[first])
-    sk.n_crossing_pairs = n_pairs
+    sk = Skeleton(
+        E[sil], sil, node_edge, node_t, node_point, node_kind, node_other, node_ngen, *node_lines,
+        arc_edge, arc_nodes, back.solid_face, end_b, ep,
+        n_candidate_nodes=int(n_cand), n_crossing_pairs=int(n_pairs),
+    )
     return sk, segs
 
 
@@ -418,7 +424,7 @@ def _edge_on_segments(scene: Scene, light, eps, iel: IElements, sil, ce, ct, oth
     hi = np.searchsorted(cw, wq, side="right")
     cnt = hi - lo
     ci = [np.repeat(cand, cnt)]
-    fi = [cf[np.repeat(lo, cnt) + U.ragged_arange(cnt)]]
+    fi = [cf[np.repeat(lo, cnt) + G.ragged_arange(cnt)]]
     # i-edges lying in an edge-on face
     ic = np.flatnonzero(~isE)
     if ic.size:
@@ -428,7 +434,7 @@ def _edge_on_segments(scene: Scene, light, eps, iel: IElements, sil, ce, ct, oth
             ok = eo[fj]
             ci.append(ic[ok])
             fi.append(fj[ok])
-    ci, fi = U.unique_pairs(np.concatenate(ci), np.concatenate(fi))
+    ci, fi = G.unique_pairs(np.concatenate(ci), np.concatenate(fi))
     # a silhouette point in shadow casts nothing (as an arc in shadow casts nothing)
     lens = np.linalg.norm(V[E[sil[ce[ci]], 1]] - V[E[sil[ce[ci]], 0]], axis=1)
     lit = _lit_on_arcs(arcs, ce[ci], ct[ci], eps / np.maximum(lens, 1e-300))
@@ -456,7 +462,7 @@ def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Seg
     c2d = scene.corner_2d()
     f = seg.face
     cos = np.abs(U.rowdot(scene.face_normals[f], light.travel(0.5 * (P0 + P1))))
-    R = 4.0 * eps / np.maximum(cos, 0.05)
+    R = Tolerances(eps).receiver_reach(cos)
     new_f, new_a, new_b = [], [], []
     cw = scene.welded_edge[scene.corner_edge]
     order = np.argsort(cw, kind="stable")
@@ -466,7 +472,7 @@ def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Seg
         q = np.stack([U.rowdot(d, ax[f]), U.rowdot(d, ay[f])], axis=1)
         k = scene.face_sizes[f]
         rep = np.repeat(np.arange(len(f)), k)
-        c = scene.face_offsets[f].repeat(k) + U.ragged_arange(k)
+        c = scene.face_offsets[f].repeat(k) + G.ragged_arange(k)
         a = c2d[c]
         b = c2d[scene.corner_next[c]]
         ab = b - a
@@ -482,7 +488,7 @@ def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Seg
         hi = np.searchsorted(sw, we, side="right")
         cnt = hi - lo
         r2 = np.repeat(rs, cnt)
-        g = scene.corner_face[order[np.repeat(lo, cnt) + U.ragged_arange(cnt)]]
+        g = scene.corner_face[order[np.repeat(lo, cnt) + G.ragged_arange(cnt)]]
         keep = (g != f[r2]) & ~scene.degenerate_face[g]
         new_f.append(g[keep])
         new_a.append(P0[r2[keep]])
@@ -493,7 +499,7 @@ def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Seg
     pa, pb = np.concatenate(new_a), np.concatenate(new_b)
     Y0, ok0 = _project_to_face(scene, light, pa, nf)
     Y1, ok1 = _project_to_face(scene, light, pb, nf)
-    ok = ok0 & ok1 & (np.linalg.norm(Y1 - Y0, axis=1) > 0.5 * eps)
+    ok = ok0 & ok1 & (np.linalg.norm(Y1 - Y0, axis=1) > Tolerances(eps).min_segment)
     return Segments(
         np.concatenate([seg.face, nf[ok]]),
         np.concatenate([seg.p0, Y0[ok]]),
@@ -522,19 +528,16 @@ def _project_to_face(scene: Scene, light, P: np.ndarray, face: np.ndarray):
     return X, ok
 
 
-def _validate_nodes(sk: Skeleton, scene, light, eps, tracer: Tracer, occ, sil):
-    """Start and end blockers of every node's line (cast both ways from the generators)."""
+def _validate_nodes(P, node_edge, scene, light, eps, tracer: Tracer, occ, sil):
+    """Start and end blockers of every node's line (cast both ways from the generators): their
+    faces, their points, and whether the light reaches the generators."""
     V = scene.vertices
     E = scene.edges
-    P = sk.node_point
-    u = V[E[sil[sk.node_edge], 1]] - V[E[sil[sk.node_edge], 0]]
-    O = _free_offset(light, P, u, occ[sk.node_edge], 0.5 * eps)
+    u = V[E[sil[node_edge], 1]] - V[E[sil[node_edge], 0]]
+    O = _free_offset(light, P, u, occ[node_edge], Tolerances(eps).free_offset)
     back = tracer.trace(O, -light.travel(O), 0.0, light.distance(O) - eps)
     fw = tracer.trace(O, light.travel(O), 0.0, np.inf)
-    sk.node_start_blocker = back.solid_face
-    sk.node_end_blocker = fw.solid_face
     tb = np.where(np.isfinite(back.solid_t), back.solid_t, np.nan)
     tf = np.where(np.isfinite(fw.solid_t), fw.solid_t, np.nan)
-    sk.node_start_point = O - light.travel(O) * tb[:, None]
-    sk.node_end_point = O + light.travel(O) * tf[:, None]
-    sk.node_valid = back.solid_face < 0
+    return (back.solid_face, fw.solid_face, O - light.travel(O) * tb[:, None],
+            O + light.travel(O) * tf[:, None], back.solid_face < 0)

@@ -40,6 +40,13 @@ def ext():
     return mod
 
 
+@pytest.fixture(autouse=True)
+def _empty_scene(ext):
+    """Every test starts from an empty scene (the installed extension stays), whatever ran before."""
+    fresh()
+    yield
+
+
 def test_compute_new_objects_oracle_uvs_materials(ext):
     s = build_scene()
     sources = [s["ground"], s["cube"], s["inst"], s["txt"]]

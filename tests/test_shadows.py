@@ -325,9 +325,10 @@ def test_area_check_and_fallback_restore_lost_pieces(monkeypatch):
     """The core checks its own invariant before returning: when a phase loses pieces (here the
     merge is made to drop the first piece of every split face), the faces concerned are split
     again by the fallback, the partition is whole again and the flags still agree."""
-    import robust_skeleton.shadows as SH
+    import robust_skeleton.pipeline as PL
+    from robust_skeleton.regions import Regions
 
-    real_merge = SH._merge
+    real_merge = PL.merge_equal
 
     def lossy_merge(*a):
         regions, lit = real_merge(*a)
@@ -340,9 +341,9 @@ def test_area_check_and_fallback_restore_lost_pieces(monkeypatch):
         L = n[keep]
         vids = regions.vids[np.repeat(regions.offsets[keep], L) + np.concatenate([np.arange(k) for k in L])]
         offs = np.r_[0, np.cumsum(L)]
-        return SH.Regions(regions.face[keep], offs, vids, regions.cycle[keep]), lit[keep]
+        return Regions(regions.face[keep], offs, vids, regions.cycle[keep]), lit[keep]
 
-    monkeypatch.setattr(SH, "_merge", lossy_merge)
+    monkeypatch.setattr(PL, "merge_equal", lossy_merge)
     b = Builder().grid(-4, -4, 4, 4, 4, 4).box((-1, -1, 0), (1, 1, 2)).box((1.5, -1, 0.5), (2.5, 1, 1.5))
     V, F = b.arrays()
     sc = Scene.from_polygons(V, F)

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import bpy
 
+from ..robust_skeleton.lights import LIGHTS
+
 
 def _is_light(self, ob):
-    return ob.type == "LIGHT" and ob.data.type in {"SUN", "POINT"}
+    return ob.type == "LIGHT" and ob.data.type in LIGHTS
 
 
 class ExactShadowsSettings(bpy.types.PropertyGroup):

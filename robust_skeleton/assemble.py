@@ -1,0 +1,170 @@
+"""Output. In: Regions with flags. Out: the ShadowResult arrays: output vertices, polygons,
+corner weights (mean value coordinates for interior points), facing, boundary edges."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import _util as U
+from . import grouping as G
+from .arrangement import Vertices
+from .regions import Regions
+from .result import CornerWeights, ShadowResult
+from .scene import Scene
+from .tolerances import Tolerances
+
+
+def assemble(scene: Scene, light, regions: Regions, lit_r, verts: Vertices, sk, eps) -> ShadowResult:
+    V = scene.vertices
+    E = scene.edges
+    n0 = verts.n_orig
+    ns = len(verts.split_t)
+    # sort output faces by source face for locality
+    order = np.argsort(regions.face, kind="stable")
+    sizes = np.diff(regions.offsets)[order]
+    offs = G.offsets_from_sizes(sizes)
+    src = regions.offsets[order].repeat(sizes) + G.ragged_arange(sizes)
+    vids = regions.vids[src]
+    face = regions.face[order]
+    lit = lit_r[order].astype(bool)
+    cf = np.repeat(face, sizes)  # source face per output corner
+    # ---- corner weights
+    # original vertex: the source face's corner of that vertex
+    NVk = np.int64(len(V) + 1)
+    ckey = scene.corner_face * NVk + scene.corner_verts
+    so = np.argsort(ckey)
+    sk_sorted = ckey[so]
+
+    def corner_of(f, v):
+        k = f * NVk + v
+        i = np.clip(np.searchsorted(sk_sorted, k), 0, len(so) - 1)
+        return so[i]
+
+    is_o = vids < n0
+    is_s = (vids >= n0) & (vids < n0 + ns)
+    is_i = vids >= n0 + ns
+    nw = np.where(is_o, 1, np.where(is_s, 2, scene.face_sizes[cf]))
+    woff = G.offsets_from_sizes(nw)
+    wc = np.zeros(int(woff[-1]), dtype=np.int64)
+    ww = np.zeros(int(woff[-1]))
+    io = np.flatnonzero(is_o)
+    wc[woff[io]] = corner_of(cf[io], vids[io])
+    ww[woff[io]] = 1.0
+    isx = np.flatnonzero(is_s)
+    e = verts.split_edge[vids[isx] - n0]
+    t = verts.split_t[vids[isx] - n0]
+    wc[woff[isx]] = corner_of(cf[isx], E[e, 0])
+    ww[woff[isx]] = 1 - t
+    wc[woff[isx] + 1] = corner_of(cf[isx], E[e, 1])
+    ww[woff[isx] + 1] = t
+    ii = np.flatnonzero(is_i)
+    if ii.size:
+        fi = cf[ii]
+        xy = verts.inner_xy[vids[ii] - n0 - ns]
+        k = scene.face_sizes[fi]
+        rep = np.repeat(np.arange(len(ii)), k)
+        cc = scene.face_offsets[fi].repeat(k) + G.ragged_arange(k)
+        w = mean_value_weights(scene, rep, cc, xy, len(ii))
+        dst = woff[ii].repeat(k) + G.ragged_arange(k)
+        wc[dst] = cc
+        ww[dst] = w
+    cw = CornerWeights(woff, wc, ww)
+    # ---- vertex positions: original, edge splits, interior points (by their weights)
+    out_V = np.empty((verts.n, 3))
+    out_V[:n0] = V
+    if ns:
+        out_V[n0 : n0 + ns] = (
+            V[E[verts.split_edge, 0]] * (1 - verts.split_t)[:, None]
+            + V[E[verts.split_edge, 1]] * verts.split_t[:, None]
+        )
+    n_weight_errors = 0
+    if ii.size:
+        pos3 = np.add.reduceat(
+            V[scene.corner_verts[wc]] * ww[:, None], woff[:-1], axis=0
+        )[ii]
+        # self-check: the weights must put each interior point where the split found it (its
+        # 2-D point on the face's plane); where they do not, the point keeps its plane position
+        o, ax, ay = scene.face_frame
+        on_plane = o[fi] + ax[fi] * xy[:, :1] + ay[fi] * xy[:, 1:]
+        off = np.linalg.norm(pos3 - on_plane, axis=1) > Tolerances(eps).weight_error
+        n_weight_errors = int(len(np.unique(vids[ii][off])))
+        pos3[off] = on_plane[off]
+        out_V[vids[ii]] = pos3
+    # ---- compact: drop unused split / interior vertices
+    keep = np.zeros(verts.n, bool)
+    keep[:n0] = True
+    keep[vids] = True
+    remap = np.cumsum(keep) - 1
+    out_V = out_V[keep]
+    cv = remap[vids]
+    # ---- facing
+    n = scene.face_normals[face]
+    q = scene.face_centroid[face]
+    facing = light.plane_side(n, q) < 0
+    # ---- boundary edges: output edges whose incident faces differ in lit state
+    nxt = np.arange(len(cv)) + 1
+    nxt[offs[1:] - 1] = offs[:-1]
+    a, b = cv, cv[nxt]
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    litc = np.repeat(lit, sizes)
+    key = lo.astype(np.int64) * (len(out_V) + 1) + hi
+    o2 = np.argsort(key, kind="stable")
+    ks = key[o2]
+    ls = litc[o2]
+    grp = np.r_[True, ks[1:] != ks[:-1]]
+    gid = np.cumsum(grp) - 1
+    ng = int(gid[-1]) + 1 if gid.size else 0
+    anyl = np.zeros(ng, bool)
+    anys = np.zeros(ng, bool)
+    np.logical_or.at(anyl, gid, ls)
+    np.logical_or.at(anys, gid, ~ls)
+    mixed = anyl & anys
+    ku = ks[grp][mixed]
+    bedges = np.stack([ku // (len(out_V) + 1), ku % (len(out_V) + 1)], axis=1)
+    res = ShadowResult(out_V, offs, cv, lit, facing, face, cw, bedges, sk)
+    res.stats["weight_errors"] = n_weight_errors
+    return res
+
+
+def mean_value_weights(scene, rep, cc, xy, m):
+    """Mean value coordinates of 2-D points inside their faces (exact for linear functions)."""
+    c2d = scene.corner_2d()
+    d = c2d[cc] - xy[rep]
+    r = np.linalg.norm(d, axis=1)
+    nx = scene.corner_next[cc]
+    dn = c2d[nx] - xy[rep]
+    rn = np.linalg.norm(dn, axis=1)
+    cr = U.cross2(d, dn)
+    dt = U.rowdot(d, dn)
+    # tan(alpha/2) = cross / (r rn + d.dn): stable where the point is in line with a corner pair
+    # (alpha = 0, where the form (r rn - d.dn) / cross divides rounding noise by rounding noise)
+    den = r * rn + dt
+    on_edge = den <= 1e-12 * r * rn  # alpha = pi: the point lies on this edge
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tanh = np.where(on_edge, 0.0, cr / np.where(on_edge, 1.0, den))
+    # previous corner's tan within each group
+    k = np.bincount(rep, minlength=m)
+    start = np.repeat(np.cumsum(k) - k, k)
+    pos = np.arange(len(rep)) - start
+    prev = start + (pos - 1) % np.repeat(k, k)
+    nxt = start + (pos + 1) % np.repeat(k, k)
+    w = (tanh[prev] + tanh) / np.maximum(r, 1e-300)
+    s = np.bincount(rep, weights=w, minlength=m)
+    w = w / np.where(np.abs(s[rep]) > 0, s[rep], 1.0)
+    # a point on an edge takes the linear weights of its two corners, one on a corner that corner
+    near = r <= 1e-14 * (1 + np.abs(c2d[cc]).max(1))
+    on_edge &= ~near & ~near[nxt]
+    if on_edge.any():
+        g = np.zeros(m, bool)
+        g[rep[on_edge]] = True
+        first = np.flatnonzero(on_edge)
+        first = first[np.r_[True, rep[first[1:]] != rep[first[:-1]]]]
+        w = np.where(g[rep], 0.0, w)
+        tot = r[first] + rn[first]
+        w[first] = rn[first] / tot
+        w[nxt[first]] = r[first] / tot
+    if near.any():
+        g = np.zeros(m, bool)
+        g[rep[near]] = True
+        w = np.where(g[rep], near.astype(float), w)
+    return w

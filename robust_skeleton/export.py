@@ -1,0 +1,120 @@
+"""Export a ShadowResult without Blender: OBJ with lit / shadowed groups, and SVG of the shadow
+outlines projected on a plane (a plan drawing). In: a ShadowResult. Out: files."""
+
+from __future__ import annotations
+
+import os
+from xml.sax.saxutils import escape
+
+import numpy as np
+
+from . import _util as U
+from .result import ShadowResult
+
+# Kd colours of the two OBJ materials
+_MATERIALS = {"lit": (0.95, 0.85, 0.6), "shadowed": (0.15, 0.18, 0.3)}
+
+
+def write_obj(path: str, res: ShadowResult, title: str = "Exact Shadows") -> str:
+    """Write ``path`` (.obj) with groups and materials ``lit`` and ``shadowed`` (an .mtl of the
+    same name next to it). Returns the .mtl path."""
+    mtl = os.path.splitext(path)[0] + ".mtl"
+    corners = res.corner_verts.astype(np.int64) + 1  # OBJ counts from 1
+    with open(path, "w") as f:
+        f.write(f"# {title}: {res.n_faces} faces, {int(res.lit.sum())} lit\n")
+        f.write(f"mtllib {os.path.basename(mtl)}\n")
+        np.savetxt(f, res.vertices, fmt="v %.17g %.17g %.17g")
+        for state, name in ((True, "lit"), (False, "shadowed")):
+            faces = np.flatnonzero(res.lit == state)
+            if not len(faces):
+                continue
+            f.write(f"g {name}\nusemtl {name}\n")
+            f.writelines(
+                "f " + " ".join(map(str, corners[res.face_offsets[i]:res.face_offsets[i + 1]])) + "\n"
+                for i in faces
+            )
+    with open(mtl, "w") as f:
+        for name, kd in _MATERIALS.items():
+            f.write(f"newmtl {name}\nKd {kd[0]} {kd[1]} {kd[2]}\n")
+    return mtl
+
+
+def plane_axes(normal) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(normal, x axis, y axis) of a drawing plane; for the ground (0, 0, 1) x is +X and y is +Y."""
+    n = np.asarray(normal, dtype=np.float64)
+    n = n / np.linalg.norm(n)
+    if abs(n[2]) > 1 - 1e-12:
+        x = np.array([1.0, 0.0, 0.0])
+        y = np.cross(n, x)
+        return n, x, y
+    x, y = U.orthonormal_axes(n[None, :])
+    return n, x[0], y[0]
+
+
+def projected_region(res: ShadowResult, lit: bool = False, normal=(0.0, 0.0, 1.0), origin=(0.0, 0.0, 0.0)):
+    """The union of the output faces of one state (shadowed by default) projected along
+    ``normal`` onto the plane through ``origin``, as a manifold3d CrossSection in plane
+    coordinates (faces seen edge-on project to nothing)."""
+    from manifold3d import CrossSection, FillRule, OpType
+
+    n, x, y = plane_axes(normal)
+    P = res.vertices - np.asarray(origin, dtype=np.float64)
+    xy = np.stack([P @ x, P @ y], axis=1)
+    loops = []
+    for i in np.flatnonzero(res.lit == lit):
+        q = xy[res.corner_verts[res.face_offsets[i]:res.face_offsets[i + 1]]]
+        a = 0.5 * np.sum(U.cross2(q, np.roll(q, -1, axis=0)))
+        if abs(a) <= 1e-12 * max(float(np.ptp(q)), 1e-300) ** 2:
+            continue
+        loops.append(q if a > 0 else q[::-1])
+    if not loops:
+        return CrossSection()
+    # faces of one state do not overlap in 3-D, but their projections may: union, not even-odd
+    return CrossSection.batch_boolean([CrossSection([q], fillrule=FillRule.Positive) for q in loops],
+                                      OpType.Add)
+
+
+def write_svg(path: str, res: ShadowResult, normal=(0.0, 0.0, 1.0), origin=(0.0, 0.0, 0.0),
+              px_per_m: float = 20.0, with_lit: bool = True) -> float:
+    """Write ``path`` (.svg): the shadowed region (and the lit one, when ``with_lit``) projected on
+    a plane, one ``<g>`` per state with one even-odd ``<path>`` per connected part, in plane
+    metres scaled by ``px_per_m`` (y up in the drawing), with a 1 m scale bar. Returns the
+    shadowed area drawn (m²)."""
+    regions = {"shadowed": projected_region(res, False, normal, origin)}
+    if with_lit:
+        regions["lit"] = projected_region(res, True, normal, origin)
+    boxes = [np.array(r.bounds()).reshape(2, 2) for r in regions.values() if not r.is_empty()]
+    if boxes:
+        lo = np.min([b[0] for b in boxes], axis=0)
+        hi = np.max([b[1] for b in boxes], axis=0)
+    else:
+        lo, hi = np.zeros(2), np.ones(2)
+    pad = 0.05 * float(max(hi - lo)) + 1.0
+    lo, hi = lo - pad, hi + pad
+    w, h = (hi - lo) * px_per_m
+    s = px_per_m
+
+    def pt(p):
+        return f"{(p[0] - lo[0]) * s:.4f},{(hi[1] - p[1]) * s:.4f}"
+
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{w:.2f}" height="{h:.2f}" '
+           f'viewBox="0 0 {w:.4f} {h:.4f}" data-px-per-m="{s}" data-origin-m="{lo[0]:.9g} {hi[1]:.9g}">',
+           f"<title>{escape('Exact Shadows: plan of the shadowed region')}</title>"]
+    colours = {"shadowed": "#26304d", "lit": "#f2d99a"}
+    for name in ("lit", "shadowed"):
+        if name not in regions:
+            continue
+        out.append(f'<g id="{name}" fill="{colours[name]}" fill-rule="evenodd" stroke="none">')
+        for part in regions[name].decompose():
+            d = " ".join("M " + " L ".join(pt(p) for p in loop) + " Z" for loop in part.to_polygons())
+            out.append(f'<path d="{d}"/>')
+        out.append("</g>")
+    # scale bar: 1 m
+    x0, y0 = 0.5 * pad * s, h - 0.5 * pad * s
+    out.append(f'<g id="scale"><path d="M {x0:.4f},{y0:.4f} L {x0 + s:.4f},{y0:.4f}" stroke="black" '
+               f'stroke-width="1"/><text x="{x0:.4f}" y="{y0 - 3:.4f}" '
+               f'font-size="{0.4 * s:.2f}">1 m</text></g>')
+    out.append("</svg>")
+    with open(path, "w") as f:
+        f.write("\n".join(out) + "\n")
+    return float(regions["shadowed"].area())

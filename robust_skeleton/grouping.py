@@ -1,0 +1,127 @@
+"""Shared array idioms (in the manner of trimesh's grouping.py): ragged ranges, CSR offsets and
+gathers, group starts, packed integer keys that never overflow, pairs within groups, and the
+distance from points to segments. numpy only."""
+
+from __future__ import annotations
+
+import numpy as np
+
+_INT64_MAX = np.iinfo(np.int64).max
+
+
+def offsets_from_sizes(sizes: np.ndarray) -> np.ndarray:
+    """CSR offsets (n+1,) from row sizes (n,): row i is items[offsets[i]:offsets[i+1]]."""
+    sizes = np.asarray(sizes, dtype=np.int64)
+    offs = np.zeros(len(sizes) + 1, dtype=np.int64)
+    np.cumsum(sizes, out=offs[1:])
+    return offs
+
+
+def csr_gather(offsets: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Flat item indices of the given rows of a CSR layout, in row order, and each row's size."""
+    rows = np.asarray(rows, dtype=np.int64)
+    sizes = offsets[rows + 1] - offsets[rows]
+    return np.repeat(offsets[rows], sizes) + ragged_arange(sizes), sizes
+
+
+def group_starts(sorted_keys: np.ndarray) -> np.ndarray:
+    """True where a run of equal keys begins in a sorted array."""
+    k = np.asarray(sorted_keys)
+    return np.r_[True, k[1:] != k[:-1]] if len(k) else np.zeros(0, bool)
+
+
+def pack_keys(*cols: np.ndarray, bounds: tuple[int, ...]) -> np.ndarray:
+    """One int64 key per row of non-negative integer columns (col k < bounds[k]): equal rows get
+    equal keys and keys sort like the rows (lexicographically). Mixed radix while the product of
+    the bounds fits in int64, else the rank of each row among the distinct rows (no overflow)."""
+    cols = [np.asarray(c, dtype=np.int64) for c in cols]
+    prod = 1
+    for b in bounds:
+        prod *= int(max(b, 1))
+    if prod <= _INT64_MAX:
+        key = cols[0].copy()
+        for c, b in zip(cols[1:], bounds[1:], strict=True):
+            key = key * np.int64(max(b, 1)) + c
+        return key
+    if not len(cols[0]):
+        return np.zeros(0, np.int64)
+    _, inv = np.unique(np.stack(cols, axis=1), axis=0, return_inverse=True)
+    return inv.reshape(-1).astype(np.int64)
+
+
+def point_segment_distance(P: np.ndarray, A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distance from points P to segments AB (row by row, any dimension) and the parameter of the
+    closest point along AB, clipped to [0, 1]."""
+    ab = B - A
+    den = np.einsum("ij,ij->i", ab, ab)
+    t = np.einsum("ij,ij->i", P - A, ab) / np.where(den > 0, den, 1.0)
+    t = np.clip(np.where(den > 0, t, 0.0), 0.0, 1.0)
+    return np.linalg.norm(P - (A + ab * t[:, None]), axis=1), t
+
+
+def ragged_arange(counts: np.ndarray) -> np.ndarray:
+    """Concatenation of arange(c) for each c in counts."""
+    counts = np.asarray(counts, dtype=np.int64)
+    tot = int(counts.sum())
+    if tot == 0:
+        return np.zeros(0, dtype=np.int64)
+    starts = np.cumsum(counts) - counts
+    return np.arange(tot, dtype=np.int64) - np.repeat(starts, counts)
+
+
+def pairs_in_groups(keys: np.ndarray, items: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """All unordered pairs (i, j), i != j, of items that share a key (deduplicated, i < j)."""
+    if keys.size == 0:
+        z = np.zeros(0, dtype=np.int64)
+        return z, z
+    o = np.lexsort((items, keys))
+    k, it = keys[o], items[o]
+    start = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+    size = np.diff(np.r_[start, len(k)])
+    gstart = np.repeat(start, size)
+    gend = gstart + np.repeat(size, size)
+    pos = np.arange(len(k))
+    cnt = gend - pos - 1
+    a = np.repeat(pos, cnt)
+    b = a + 1 + ragged_arange(cnt)
+    i, j = it[a], it[b]
+    keep = i != j
+    i, j = np.minimum(i[keep], j[keep]), np.maximum(i[keep], j[keep])
+    return unique_pairs(i, j)
+
+
+def pairs_in_groups_chunked(keys: np.ndarray, items: np.ndarray, max_pairs: int = 4_000_000):
+    """Like :func:`pairs_in_groups`, yielding the pairs in chunks of about ``max_pairs`` to bound
+    memory. Pairs are deduplicated within a chunk only (a pair met in several groups may come
+    again in another chunk)."""
+    if keys.size == 0:
+        return
+    o = np.lexsort((items, keys))
+    k, it = keys[o], items[o]
+    start = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+    size = np.diff(np.r_[start, len(k)])
+    gend = np.repeat(start + size, size)
+    pos = np.arange(len(k))
+    cnt = gend - pos - 1
+    csum = np.cumsum(cnt)
+    total = int(csum[-1]) if csum.size else 0
+    cuts = np.searchsorted(csum, np.arange(max_pairs, total, max_pairs), side="left")
+    bounds = np.r_[0, cuts + 1, len(k)]
+    for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
+        if hi <= lo:
+            continue
+        c = cnt[lo:hi]
+        a = np.repeat(pos[lo:hi], c)
+        b = a + 1 + ragged_arange(c)
+        i, j = it[a], it[b]
+        keep = i != j
+        i, j = np.minimum(i[keep], j[keep]), np.maximum(i[keep], j[keep])
+        yield unique_pairs(i, j)
+
+
+def unique_pairs(i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    if i.size == 0:
+        return i.astype(np.int64), j.astype(np.int64)
+    m = int(max(i.max(), j.max())) + 1
+    key = np.unique(i.astype(np.int64) * m + j)  # m * m fits in int64 up to 3e9 items
+    return key // m, key % m

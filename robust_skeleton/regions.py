@@ -1,0 +1,320 @@
+"""From boundary segments to simple pieces. In: per-face 2-D segments. Out: Regions (simple
+polygons, each inside one source face). Bridges for shadow islands, pinched cycles split,
+faces that cannot be bridged triangulated, and pieces of equal state merged."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _util as U
+from . import grouping as G
+from .arrangement import Arrangement, Cycles, Graph, Vertices, pt_xy_of
+from .scene import Scene
+from .tolerances import Tolerances
+
+
+def segments_2d(scene: Scene, segs, eps: float):
+    """Boundary segments (3-D, one face each) in their face's 2-D frame: (face, start, end), with
+    degenerate faces and segments shorter than the tolerance left out."""
+    o, ax, ay = scene.face_frame
+    keep = ~scene.degenerate_face[segs.face]
+    sf, p0, p1 = segs.face[keep], segs.p0[keep], segs.p1[keep]
+
+    def to2d(P, f):
+        d = P - o[f]
+        return np.stack([U.rowdot(d, ax[f]), U.rowdot(d, ay[f])], axis=1)
+
+    q0, q1 = to2d(p0, sf), to2d(p1, sf)
+    ok = np.linalg.norm(q1 - q0, axis=1) > Tolerances(eps).min_segment
+    return sf[ok], q0[ok], q1[ok]
+
+
+def split_faces(arr: Arrangement, sf, q0, q1):
+    """Arrangement of all faces with segments; islands get two bridges to the face boundary."""
+    sc = arr.scene
+    if len(sf) == 0:
+        z = np.zeros(0, dtype=np.int64)
+        graph = Graph(z, z, z, np.zeros(0, bool))
+        verts = Vertices(len(sc.vertices), z, np.zeros(0), z, np.zeros((0, 2)))
+        cyc = Cycles(z, z, z, z, z, z, np.zeros(0), z)
+        return graph, verts, cyc, z
+    tiny = Tolerances(arr.eps).flat_area  # numerically flat cycles are degenerate, not islands
+    for it in range(2):  # one bridging pass; faces still holding islands get triangulated
+        graph, verts = arr.build_graph(sf, q0, q1)
+        cyc = arr.cycles(graph, verts)
+        # per face: the outer cycle is the most negative; others with negative area are islands
+        neg = cyc.cyc_area < -tiny
+        nneg = np.bincount(cyc.cyc_face[neg], minlength=sc.n_faces)
+        bad = np.flatnonzero(nneg > 1)
+        if bad.size == 0 or it == 1:
+            break
+        outer = np.full(sc.n_faces, -1)
+        ordr = np.argsort(cyc.cyc_area)[::-1]
+        outer[cyc.cyc_face[ordr]] = ordr  # last write = most negative
+        isl = np.flatnonzero(neg & (outer[cyc.cyc_face] != np.arange(len(cyc.cyc_area))))
+        # island vertices in 2-D
+        hc = cyc.he_cycle
+        sel = np.isin(hc, isl)
+        hf, hu, hcs = cyc.he_face[sel], cyc.he_u[sel], hc[sel]
+        xy = pt_xy_of(verts, sc, hf, hu, arr.c2d)
+        o = np.lexsort((xy[:, 0], hcs))
+        first = o[np.r_[True, hcs[o][1:] != hcs[o][:-1]]]
+        last = o[np.r_[hcs[o][1:] != hcs[o][:-1], True]]
+        fI = hf[first]
+        # corners of min and max x of each island's face
+        c2 = arr.c2d
+        k = sc.face_sizes[fI]
+        rep = np.repeat(np.arange(len(fI)), k)
+        cc = sc.face_offsets[fI][rep] + G.ragged_arange(k)
+        cx = c2[cc, 0]
+        om = np.lexsort((cx, rep))
+        cmin = cc[om[np.r_[True, rep[om][1:] != rep[om][:-1]]]]
+        cmax = cc[om[np.r_[rep[om][1:] != rep[om][:-1], True]]]
+        bf = np.concatenate([fI, fI])
+        b0 = np.concatenate([xy[first], xy[last]])
+        b1 = np.concatenate([c2[cmin], c2[cmax]])
+        sf = np.concatenate([sf, bf])
+        q0 = np.concatenate([q0, b0])
+        q1 = np.concatenate([q1, b1])
+    return graph, verts, cyc, bad
+
+
+@dataclass
+class Regions:
+    """Simple polygons, each inside one source face: vertex ids in CCW order (CSR)."""
+
+    face: np.ndarray
+    offsets: np.ndarray
+    vids: np.ndarray
+    cycle: np.ndarray  # cycle id in the arrangement (-1 for unsplit faces)
+
+
+def regions_of(scene: Scene, cyc: Cycles, verts: Vertices, arr, island_faces=None) -> Regions:
+    """Unsplit faces as they are, plus the positive cycles of split faces. Faces whose islands
+    could not be bridged are triangulated (outline, islands as holes) by manifold3d."""
+    split = np.zeros(scene.n_faces, bool)
+    split[cyc.cyc_face] = True
+    uf = np.flatnonzero(~split)
+    k = scene.face_sizes[uf]
+    cc = scene.face_offsets[uf].repeat(k) + G.ragged_arange(k)
+    isl = np.zeros(scene.n_faces, bool)
+    if island_faces is not None and len(island_faces):
+        isl[island_faces] = True
+    pos = np.flatnonzero((cyc.cyc_area > 0) & ~isl[cyc.cyc_face])
+    lens = np.diff(np.r_[cyc.cyc_start, len(cyc.he_u)])
+    L = lens[pos]
+    hi = cyc.cyc_start[pos].repeat(L) + G.ragged_arange(L)
+    face = np.concatenate([uf, cyc.cyc_face[pos]])
+    sizes = np.concatenate([k, L])
+    offs = G.offsets_from_sizes(sizes)
+    vids = np.concatenate([scene.corner_verts[cc], cyc.he_u[hi]])
+    cycle = np.concatenate([np.full(len(uf), -1), pos])
+    if isl.any():
+        tf, tv = triangulate_faces(scene, cyc, verts, arr, np.flatnonzero(isl))
+        face = np.concatenate([face, tf])
+        offs = np.concatenate([offs, offs[-1] + 3 * np.arange(1, len(tf) + 1)])
+        vids = np.concatenate([vids, tv.ravel()])
+        cycle = np.concatenate([cycle, np.full(len(tf), -1)])
+    return split_pinched(Regions(face, offs, vids, cycle), scene, verts, arr)
+
+
+def triangulate_faces(scene, cyc: Cycles, verts, arr, faces):
+    """Triangles of the arrangement's regions of a few faces: every cycle but the outer one,
+    nested as outlines and holes."""
+    import manifold3d
+
+    lens = np.diff(np.r_[cyc.cyc_start, len(cyc.he_u)])
+    tf, tv = [], []
+    for f in faces:
+        cs = np.flatnonzero(cyc.cyc_face == f)
+        outer = cs[np.argmin(cyc.cyc_area[cs])]
+        loops, ids = [], []
+        for c in cs:
+            if c == outer or abs(cyc.cyc_area[c]) <= Tolerances(arr.eps).flat_area:
+                continue
+            h = cyc.cyc_start[c] + np.arange(lens[c])
+            v = cyc.he_u[h]
+            loops.append(pt_xy_of(verts, scene, np.full(len(v), f), v, arr.c2d))
+            ids.append(v)
+        if not loops:
+            continue
+        t = np.asarray(manifold3d.triangulate(loops), dtype=np.int64)
+        allv = np.concatenate(ids)
+        tf.append(np.full(len(t), f))
+        tv.append(allv[t])
+    if not tf:
+        return np.zeros(0, np.int64), np.zeros((0, 3), np.int64)
+    return np.concatenate(tf), np.concatenate(tv)
+
+
+def split_pinched(regions: Regions, scene, verts, arr) -> Regions:
+    """Cycles that touch themselves at a vertex (two shadows meeting at a point) become separate
+    simple loops. Such cycles are rare, so the loop below runs over them only."""
+    n = np.diff(regions.offsets)
+    rid = np.repeat(np.arange(len(n)), n)
+    key = rid * np.int64(verts.n + 1) + regions.vids
+    ks = np.sort(key)
+    dup_r = np.unique(ks[1:][ks[1:] == ks[:-1]] // np.int64(verts.n + 1))
+    if dup_r.size == 0:
+        return regions
+    faces, loops, cycles = [], [], []
+    for r in dup_r:
+        seq = regions.vids[regions.offsets[r] : regions.offsets[r + 1]].tolist()
+        stack, pos = [], {}
+        out = []
+        for v in seq:
+            if v in pos:
+                k = pos[v]
+                out.append(stack[k:])
+                for w in stack[k + 1 :]:
+                    pos.pop(w, None)
+                stack = stack[: k + 1]
+            else:
+                pos[v] = len(stack)
+                stack.append(v)
+        out.append(stack)
+        f = int(regions.face[r])
+        good, areas, xys = [], [], []
+        for lp in out:
+            if len(lp) < 3:
+                continue
+            xy = pt_xy_of(verts, scene, np.full(len(lp), f), np.asarray(lp), arr.c2d)
+            a = 0.5 * np.sum(U.cross2(xy, np.roll(xy, -1, axis=0)))
+            if abs(a) <= arr.eps**2:
+                continue
+            good.append(lp)
+            areas.append(a)
+            xys.append(xy)
+        if not good:  # no loop with area (a degenerate face): it stays as it was
+            good, areas = [seq], [0.0]
+        if any(a < 0 for a in areas):
+            # a hole touching the outline at a vertex: triangulate outline and holes together
+            import manifold3d
+
+            tris = np.asarray(manifold3d.triangulate(xys), dtype=np.int64)
+            allv = np.concatenate([np.asarray(lp, dtype=np.int64) for lp in good])
+            for t in tris:
+                faces.append(f)
+                loops.append(allv[t].tolist())
+                cycles.append(int(regions.cycle[r]))
+            continue
+        for lp in good:
+            faces.append(f)
+            loops.append(lp)
+            cycles.append(int(regions.cycle[r]))
+    keep = np.setdiff1d(np.arange(len(n)), dup_r)
+    L = n[keep]
+    v_keep = regions.vids[regions.offsets[keep].repeat(L) + G.ragged_arange(L)]
+    face = np.concatenate([regions.face[keep], np.asarray(faces, dtype=np.int64)])
+    sizes = np.concatenate([L, np.array([len(x) for x in loops], dtype=np.int64)])
+    offs = G.offsets_from_sizes(sizes)
+    vids = np.concatenate([v_keep] + [np.asarray(x, dtype=np.int64) for x in loops])
+    cycle = np.concatenate([regions.cycle[keep], np.asarray(cycles, dtype=np.int64)])
+    return Regions(face, offs, vids, cycle)
+
+
+def region_xy(scene, regions: Regions, verts, arr):
+    rf = np.repeat(regions.face, np.diff(regions.offsets))
+    return rf, pt_xy_of(verts, scene, rf, regions.vids, arr.c2d)
+
+
+def merge_equal(arr: Arrangement, graph: Graph, verts, cyc: Cycles, regions: Regions, lit_r):
+    """Drop constraint edges between pieces of equal state, re-trace, keep faces that stay simple."""
+    sc = arr.scene
+    split_reg = regions.cycle >= 0
+    if not split_reg.any():
+        return regions, lit_r
+    state = np.full(len(cyc.cyc_area), -1)
+    state[regions.cycle[split_reg]] = lit_r[split_reg].astype(int)
+    he_state = state[cyc.he_cycle]
+    ne = len(graph.face)
+    s_a = np.full(ne, -2)
+    s_b = np.full(ne, -2)
+    # the two half-edges of each edge: assign first and second sides
+    o = np.argsort(cyc.he_edge, kind="stable")
+    he_e = cyc.he_edge[o]
+    first = np.r_[True, he_e[1:] != he_e[:-1]]
+    s_a[he_e[first]] = he_state[o][first]
+    s_b[he_e[~first]] = he_state[o][~first]
+    drop = graph.constraint & (s_a == s_b) & (s_a >= 0)
+    g2 = Graph(graph.face[~drop], graph.u[~drop], graph.v[~drop], graph.constraint[~drop])
+    cyc2 = arr.cycles(g2, verts)
+    # faces that stay simple: one outer cycle, no repeated vertex in a positive cycle
+    neg = cyc2.cyc_area < -Tolerances(arr.eps).flat_area
+    nneg = np.bincount(cyc2.cyc_face[neg], minlength=sc.n_faces)
+    posc = cyc2.cyc_area > 0
+    he_pos = posc[cyc2.he_cycle]
+    key = np.stack([cyc2.he_cycle[he_pos], cyc2.he_u[he_pos]], axis=1)
+    dup = np.zeros(sc.n_faces, bool)
+    if len(key):
+        ks = key[np.lexsort((key[:, 1], key[:, 0]))]
+        d = np.all(ks[1:] == ks[:-1], axis=1)
+        dup[cyc2.cyc_face[ks[1:][d, 0]]] = True
+    ok_face = (nneg <= 1) & ~dup
+    # states of merged cycles: any of their half-edges' original left state
+    st2 = np.full(len(cyc2.cyc_area), -1)
+    # map new half-edges to old ones through (face, u, v) keys
+    nv = verts.n + 1
+    k_all = G.pack_keys(np.r_[cyc.he_face, cyc2.he_face], np.r_[cyc.he_u, cyc2.he_u],
+                        np.r_[cyc.he_v, cyc2.he_v], bounds=(sc.n_faces, nv, nv))
+    k_old, k_new = k_all[: len(cyc.he_u)], k_all[len(cyc.he_u) :]
+    so = np.argsort(k_old)
+    idx = so[np.clip(np.searchsorted(k_old[so], k_new), 0, len(so) - 1)]
+    st_he = np.where(k_old[idx] == k_new, he_state[idx], -1)
+    np.maximum.at(st2, cyc2.he_cycle, st_he)
+    good_cyc = posc & ok_face[cyc2.cyc_face] & (st2 >= 0)
+    # faces where every positive cycle got a state
+    badc = posc & (st2 < 0)
+    ok_face[cyc2.cyc_face[badc]] = False
+    good_cyc = posc & ok_face[cyc2.cyc_face]
+    keep_old = ~(split_reg & ok_face[regions.face])
+    # rebuild regions: old ones that stay, plus merged cycles of good faces
+    lens_old = np.diff(regions.offsets)
+    ko = np.flatnonzero(keep_old)
+    L1 = lens_old[ko]
+    vid1 = regions.vids[regions.offsets[ko].repeat(L1) + G.ragged_arange(L1)]
+    gc = np.flatnonzero(good_cyc)
+    lens2 = np.diff(np.r_[cyc2.cyc_start, len(cyc2.he_u)])
+    L2 = lens2[gc]
+    vid2 = cyc2.he_u[cyc2.cyc_start[gc].repeat(L2) + G.ragged_arange(L2)]
+    face = np.concatenate([regions.face[ko], cyc2.cyc_face[gc]])
+    sizes = np.concatenate([L1, L2])
+    offs = G.offsets_from_sizes(sizes)
+    lit = np.concatenate([lit_r[ko], st2[gc] == 1])
+    return Regions(face, offs, np.concatenate([vid1, vid2]), np.full(len(face), -1)), lit
+
+
+def drop_repeats(regions: Regions, lit_r, scene, verts, arr):
+    """Output polygons never repeat a vertex in a row (triangulating a loop that touches itself
+    can make a zero-area triangle (v, v, w)); pieces left with fewer than 3 corners or with no
+    area (a triangle of three points in line) are dropped, unless they are all their face has (a
+    degenerate input face passes through unchanged)."""
+    n = np.diff(regions.offsets)
+    rid = np.repeat(np.arange(len(n)), n)
+    nxt = np.arange(len(rid)) + 1
+    nxt[regions.offsets[1:] - 1] = regions.offsets[:-1]
+    rep = regions.vids == regions.vids[nxt]
+    _, xy = region_xy(scene, regions, verts, arr)
+    area = 0.5 * np.abs(np.bincount(rid, weights=U.cross2(xy, xy[nxt]), minlength=len(n)))
+    flat = area <= Tolerances(arr.eps).flat_area
+    if not (rep.any() or flat.any()):
+        return regions, lit_r
+    n2 = n - np.bincount(rid[rep], minlength=len(n))
+    whole = (n2 < 3) | flat  # nothing left: keep the piece only if it is its face's only one
+    per_face = np.bincount(regions.face[~whole], minlength=scene.n_faces)
+    keep_r = ~whole | ((per_face[regions.face] == 0) & _first_of_face(regions.face))
+    keep_c = keep_r[rid] & (~rep | (n2 < 3)[rid])
+    sizes = np.bincount(rid[keep_c], minlength=len(n))[keep_r]
+    offs = G.offsets_from_sizes(sizes)
+    return Regions(regions.face[keep_r], offs, regions.vids[keep_c], regions.cycle[keep_r]), lit_r[keep_r]
+
+
+def _first_of_face(face):
+    """True for the first region of each face (in region order)."""
+    o = np.argsort(face, kind="stable")
+    first = np.zeros(len(face), bool)
+    fs = face[o]
+    first[o[np.r_[True, fs[1:] != fs[:-1]]]] = True
+    return first

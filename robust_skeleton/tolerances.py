@@ -1,0 +1,88 @@
+"""Named tolerances: every threshold of the pipeline, built from the one robustness length eps
+(a line passes through a vertex or an edge when it comes within eps of it), each with its reason."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """All thresholds for one eps (lengths unless said otherwise)."""
+
+    eps: float
+
+    # ---- numbers that do not scale with eps
+    # a shadow ray passing within eps of a surface votes this much against 1 for a certain ray:
+    # it breaks ties only, so that one graze cannot outvote a clear answer (classify)
+    graze_vote: float = 1e-3
+    # angular gap (radians) tolerated between the slices of a blocker fan around a graze: fans of
+    # finely tessellated surfaces are thick (seed 5.5.7), and 3 degrees at a few eps from the ray
+    # is far narrower than eps (raycast)
+    fan_gap: float = 0.05
+    # smallest |cos| between a receiver and the light used to widen the reach of a grazing
+    # receiver (4 eps / cos grows without bound as a receiver turns edge-on) (skeleton)
+    min_receiver_cos: float = 0.05
+    # rounds of label propagation when merging points within eps; with pointer jumping the
+    # rounds grow like log(chain length), so hitting this cap is an error (arrangement)
+    merge_rounds: int = 64
+    # rounds of pruning dangling edges before tracing cycles; one round per edge of the longest
+    # dangling chain, so hitting this cap is an error (arrangement)
+    prune_rounds: int = 10000
+
+    @property
+    def planar(self) -> float:
+        """A face deviating more than this from its mean plane is split into its triangles."""
+        return 0.5 * self.eps
+
+    @property
+    def min_segment(self) -> float:
+        """Shorter boundary segments cut nothing (their ends merge within eps anyway)."""
+        return 0.5 * self.eps
+
+    @property
+    def free_offset(self) -> float:
+        """An arc's ray is moved this far to the silhouette's free side, off the silhouette's own
+        faces but well within eps of the line it stands for."""
+        return 0.5 * self.eps
+
+    @property
+    def merge_points(self) -> float:
+        """Arrangement points closer than this become one: eps on each of two nearby segments."""
+        return 2.0 * self.eps
+
+    def receiver_reach(self, cos):
+        """How far past a receiver's edge a segment end still concerns the face across it: a
+        receiver at angle acos(cos) to the light stretches an eps of the node merge by 1/cos."""
+        import numpy as np
+
+        return 4.0 * self.eps / np.maximum(cos, self.min_receiver_cos)
+
+    @property
+    def flat_area(self) -> float:
+        """Cycles and pieces with less area than this are numerically flat (rounding), not real."""
+        return (1e-3 * self.eps) ** 2
+
+    @property
+    def near_surface(self) -> float:
+        """Triangles within this distance of a graze point belong to its blocker fan."""
+        return 2.0 * self.eps
+
+    @property
+    def march_step(self) -> float:
+        """Step past a reported hit when Embree is asked for the next one along a ray."""
+        return 0.25 * self.eps
+
+    @property
+    def weight_error(self) -> float:
+        """Corner weights that put a point farther than this from its split position are wrong."""
+        return self.eps
+
+    def area_slack(self, perimeter):
+        """What moving a face's points by eps can change in its area: eps x perimeter."""
+        return self.eps * perimeter
+
+    @property
+    def fallback_min_area(self) -> float:
+        """Fallback cells with less area than eps x eps are slivers of the cutting lines."""
+        return self.eps * self.eps
