@@ -203,9 +203,8 @@ def write_results(res, items_used, vo, fo, co, opts) -> list:
     for src, ks in groups.items():
         fmask = np.isin(face_item, ks)
         faces = np.flatnonzero(fmask)
-        sizes = np.diff(res.face_offsets)[faces]
-        offs = np.r_[0, np.cumsum(sizes)]
-        oc = G.csr_gather(res.face_offsets, faces)[0]  # output corners used
+        oc, sizes = G.csr_gather(res.face_offsets, faces)  # output corners used
+        offs = G.offsets_from_sizes(sizes)
         used_v, cv_local = np.unique(res.corner_verts[oc], return_inverse=True)
         Mw = np.array(src.matrix_world, dtype=np.float64)
         Minv = np.linalg.inv(Mw)

@@ -88,11 +88,18 @@ def box_cells(
         if cnt.sum() <= budget and ih.max() < GRID_M:
             break
         h *= 1.6
+    item, key = cells_of(il, ih)
+    return item, key, h, base
+
+
+def cells_of(il: np.ndarray, ih: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every cell of integer boxes il..ih (inclusive, 3-D): (box index, packed cell key)."""
     n = ih - il + 1
-    item = np.repeat(np.arange(len(lo)), cnt)
+    cnt = np.prod(n, axis=1)
+    item = np.repeat(np.arange(len(il)), cnt)
     r = G.ragged_arange(cnt)
-    nx, ny = np.repeat(n[:, 0], cnt), np.repeat(n[:, 1], cnt)
-    cx = np.repeat(il[:, 0], cnt) + r % nx
-    cy = np.repeat(il[:, 1], cnt) + (r // nx) % ny
-    cz = np.repeat(il[:, 2], cnt) + r // (nx * ny)
-    return item, (cx * GRID_M + cy) * GRID_M + cz, h, base
+    nx, ny = n[item, 0], n[item, 1]
+    cx = il[item, 0] + r % nx
+    cy = il[item, 1] + (r // nx) % ny
+    cz = il[item, 2] + r // (nx * ny)
+    return item, (cx * GRID_M + cy) * GRID_M + cz

@@ -102,8 +102,7 @@ def assemble(scene: Scene, light, regions: Regions, lit_r, verts: Vertices, sk, 
     q = scene.face_centroid[face]
     facing = light.plane_side(n, q) < 0
     # ---- boundary edges: output edges whose incident faces differ in lit state
-    nxt = np.arange(len(cv)) + 1
-    nxt[offs[1:] - 1] = offs[:-1]
+    nxt = G.next_in_rows(offs)
     a, b = cv, cv[nxt]
     lo, hi = np.minimum(a, b), np.maximum(a, b)
     litc = np.repeat(lit, sizes)

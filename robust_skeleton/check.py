@@ -10,7 +10,7 @@ from . import _util as U
 from . import grouping as G
 from .arrangement import Vertices
 from .classify import classify
-from .regions import Regions, region_xy
+from .regions import Regions, region_areas
 from .scene import Scene
 from .tolerances import Tolerances
 
@@ -21,10 +21,8 @@ def restore_missing(scene, light, eps, tracer, regions: Regions, lit_r, verts, a
     miss = np.flatnonzero(np.bincount(regions.face, minlength=scene.n_faces) == 0)
     if miss.size == 0:
         return regions, lit_r
-    k = scene.face_sizes[miss]
-    add = Regions(miss, np.r_[0, np.cumsum(k)],
-                  scene.corner_verts[scene.face_offsets[miss].repeat(k) + G.ragged_arange(k)],
-                  np.full(len(miss), -1))
+    corners, k = G.csr_gather(scene.face_offsets, miss)
+    add = Regions(miss, G.offsets_from_sizes(k), scene.corner_verts[corners], np.full(len(miss), -1))
     lit_add = classify(scene, light, eps, tracer, add, verts, arr)
     face = np.concatenate([regions.face, add.face])
     offs = np.concatenate([regions.offsets, regions.offsets[-1] + add.offsets[1:]])
@@ -35,12 +33,7 @@ def restore_missing(scene, light, eps, tracer, regions: Regions, lit_r, verts, a
 def area_check(scene: Scene, regions: Regions, verts, arr) -> np.ndarray:
     """Faces whose pieces do not add up to the face's area within what moving points by eps can
     change (eps x perimeter): the split lost or doubled some of them."""
-    rf, xy = region_xy(scene, regions, verts, arr)
-    n = np.diff(regions.offsets)
-    nxt = np.arange(len(xy)) + 1
-    nxt[regions.offsets[1:] - 1] = regions.offsets[:-1]
-    ridx = np.repeat(np.arange(len(n)), n)
-    a_reg = 0.5 * np.abs(np.bincount(ridx, weights=U.cross2(xy, xy[nxt]), minlength=len(n)))
+    a_reg = region_areas(scene, regions, verts, arr)
     got = np.bincount(regions.face, weights=a_reg, minlength=scene.n_faces)
     c2 = arr.c2d
     cn = scene.corner_next

@@ -19,8 +19,7 @@ def sample_points(scene, regions: Regions, verts, arr, ranks=(0, 3), fracs=(0.5,
     rf, xy = region_xy(scene, regions, verts, arr)
     n = np.diff(regions.offsets)
     ridx = np.repeat(np.arange(len(n)), n)
-    nxt = np.arange(len(xy)) + 1
-    nxt[regions.offsets[1:] - 1] = regions.offsets[:-1]
+    nxt = G.next_in_rows(regions.offsets)
     e = xy[nxt] - xy
     L = np.linalg.norm(e, axis=1)
     # region orientation (positive = CCW); unsplit faces are CCW in their frame by construction

@@ -24,6 +24,14 @@ def csr_gather(offsets: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.nd
     return np.repeat(offsets[rows], sizes) + ragged_arange(sizes), sizes
 
 
+def next_in_rows(offsets: np.ndarray) -> np.ndarray:
+    """For each item of a CSR layout, the index of the next item of its row, cyclically (the
+    next corner of a polygon)."""
+    nxt = np.arange(int(offsets[-1])) + 1
+    nxt[offsets[1:] - 1] = offsets[:-1]
+    return nxt
+
+
 def group_starts(sorted_keys: np.ndarray) -> np.ndarray:
     """True where a run of equal keys begins in a sorted array."""
     k = np.asarray(sorted_keys)

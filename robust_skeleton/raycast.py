@@ -46,15 +46,7 @@ class _TriangleGrid:
         boxes P +- r."""
         il = np.floor((P - r - self.base) / self.h).astype(np.int64)
         ih = np.floor((P + r - self.base) / self.h).astype(np.int64)
-        n = ih - il + 1
-        cnt = np.prod(n, axis=1)
-        q = np.repeat(np.arange(len(P)), cnt)
-        k = G.ragged_arange(cnt)
-        nx, ny = n[q, 0], n[q, 1]
-        cx = il[q, 0] + k % nx
-        cy = il[q, 1] + (k // nx) % ny
-        cz = il[q, 2] + k // (nx * ny)
-        key = (cx * U.GRID_M + cy) * U.GRID_M + cz
+        q, key = U.cells_of(il, ih)
         lo = np.searchsorted(self.key, key, side="left")
         hi = np.searchsorted(self.key, key, side="right")
         c = hi - lo
@@ -71,7 +63,9 @@ class Tracer:
         self.eps = float(eps)
         tris, tface, treal = scene.triangles
         tv = scene.tri_vertices
-        area2 = np.linalg.norm(np.cross(tv[:, 1] - tv[:, 0], tv[:, 2] - tv[:, 0]), axis=1)
+        # unnormalised triangle normals (two edges crossed), kept for the float64 decisions
+        self.tri_n = np.cross(tv[:, 1] - tv[:, 0], tv[:, 2] - tv[:, 0])
+        area2 = np.linalg.norm(self.tri_n, axis=1)
         keep = (area2 > 0) & ~scene.degenerate_face[tface]
         self.tri_ids = np.flatnonzero(keep)
         self.tri_face = tface
@@ -149,7 +143,7 @@ class Tracer:
             # plane, in float64, must lie on the traced part (a ray grazing a plane that holds
             # its end, such as a lamp lying on a face, is otherwise "hit" too early)
             T = self.tri_v[tri]
-            nrm = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
+            nrm = self.tri_n[tri]
             den = U.rowdot(nrm, D[active_h])
             with np.errstate(divide="ignore", invalid="ignore"):
                 tp = U.rowdot(nrm, T[:, 0] - O[active_h]) / den
@@ -238,7 +232,7 @@ class Tracer:
         T = self.tri_v[tri]
         # the triangle must be met on the part of the ray that is traced: where the line crosses
         # its plane, or, for a triangle seen (almost) edge-on, somewhere along its extent
-        n = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
+        n = self.tri_n[tri]
         den = U.rowdot(n, D[ray])
         diam = np.max(np.linalg.norm(T - np.roll(T, 1, axis=1), axis=2), axis=1)
         steep = np.abs(den) * diam > eps * np.linalg.norm(n, axis=1)
@@ -270,7 +264,7 @@ class Tracer:
         X = O[rays] + D[rays] * t[:, None]
         q, tri = self.grid.near(X, Tolerances(self.eps).near_surface)
         T = self.tri_v[tri]
-        n = U.normalize(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]))
+        n = U.normalize(self.tri_n[tri])
         near = np.abs(U.rowdot(X[q] - T[:, 0], n)) <= Tolerances(self.eps).near_surface
         q, tri, T = q[near], tri[near], T[near]
         cls, _ = P.classify_stab(O[rays[q]], D[rays[q]], T, self.tri_real[tri], self.eps)

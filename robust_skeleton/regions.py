@@ -286,6 +286,15 @@ def merge_equal(arr: Arrangement, graph: Graph, verts, cyc: Cycles, regions: Reg
     return Regions(face, offs, np.concatenate([vid1, vid2]), np.full(len(face), -1)), lit
 
 
+def region_areas(scene: Scene, regions: Regions, verts, arr) -> np.ndarray:
+    """Unsigned 2-D area of every region (shoelace in its face's frame)."""
+    _, xy = region_xy(scene, regions, verts, arr)
+    n = np.diff(regions.offsets)
+    ridx = np.repeat(np.arange(len(n)), n)
+    nxt = G.next_in_rows(regions.offsets)
+    return 0.5 * np.abs(np.bincount(ridx, weights=U.cross2(xy, xy[nxt]), minlength=len(n)))
+
+
 def drop_repeats(regions: Regions, lit_r, scene, verts, arr):
     """Output polygons never repeat a vertex in a row (triangulating a loop that touches itself
     can make a zero-area triangle (v, v, w)); pieces left with fewer than 3 corners or with no
@@ -293,12 +302,8 @@ def drop_repeats(regions: Regions, lit_r, scene, verts, arr):
     degenerate input face passes through unchanged)."""
     n = np.diff(regions.offsets)
     rid = np.repeat(np.arange(len(n)), n)
-    nxt = np.arange(len(rid)) + 1
-    nxt[regions.offsets[1:] - 1] = regions.offsets[:-1]
-    rep = regions.vids == regions.vids[nxt]
-    _, xy = region_xy(scene, regions, verts, arr)
-    area = 0.5 * np.abs(np.bincount(rid, weights=U.cross2(xy, xy[nxt]), minlength=len(n)))
-    flat = area <= Tolerances(arr.eps).flat_area
+    rep = regions.vids == regions.vids[G.next_in_rows(regions.offsets)]
+    flat = region_areas(scene, regions, verts, arr) <= Tolerances(arr.eps).flat_area
     if not (rep.any() or flat.any()):
         return regions, lit_r
     n2 = n - np.bincount(rid[rep], minlength=len(n))
@@ -315,6 +320,5 @@ def _first_of_face(face):
     """True for the first region of each face (in region order)."""
     o = np.argsort(face, kind="stable")
     first = np.zeros(len(face), bool)
-    fs = face[o]
-    first[o[np.r_[True, fs[1:] != fs[:-1]]]] = True
+    first[o[G.group_starts(face[o])]] = True
     return first

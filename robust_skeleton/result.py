@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import grouping as G
 from .skeleton import Skeleton
 
 
@@ -51,8 +52,7 @@ class ShadowResult:
         """Area of every output face (Newell)."""
         V = self.vertices
         cv = self.corner_verts
-        nxt = np.arange(len(cv)) + 1
-        nxt[self.face_offsets[1:] - 1] = self.face_offsets[:-1]
+        nxt = G.next_in_rows(self.face_offsets)
         c = V.mean(0)
         cr = np.cross(V[cv] - c, V[cv[nxt]] - c)
         return 0.5 * np.linalg.norm(np.add.reduceat(cr, self.face_offsets[:-1], axis=0), axis=1)
