@@ -32,11 +32,14 @@ def _grid_pairs(tv: np.ndarray, ids: np.ndarray, eps: float) -> tuple[np.ndarray
     return ids[a[ok]], ids[b[ok]]
 
 
-def _cross_points(T: np.ndarray, n: np.ndarray, q: np.ndarray, eps: float):
+def _cross_points(T: np.ndarray, n: np.ndarray, q: np.ndarray, eps, on_plane=None):
     """Points where triangles T cross the planes (n unit, through q): 6 candidates (3 edge
-    crossings, 3 vertices on the plane) with validity, plus per-edge parameters."""
+    crossings, 3 vertices on the plane) with validity, plus per-edge parameters. Corners within
+    ``eps`` (per pair) of the plane, or flagged in ``on_plane`` (m,3), lie on it."""
     d = np.einsum("mkj,mj->mk", T - q[:, None, :], n)
-    d = np.where(np.abs(d) <= eps, 0.0, d)
+    d = np.where(np.abs(d) <= np.reshape(eps, (-1, 1)), 0.0, d)
+    if on_plane is not None:
+        d = np.where(on_plane, 0.0, d)
     dj = np.roll(d, -1, axis=1)
     Tj = np.roll(T, -1, axis=1)
     cross = d * dj < 0
@@ -74,19 +77,34 @@ def compute_ielements(scene: Scene, eps: float, tri_ids: np.ndarray) -> IElement
         common = treal[a[two], ka] & treal[b[two], kb]
         keep[two[common]] = False
     keep &= nshare < 3
-    # triangles of two input triangles that share a vertex meet there and nowhere else on a
-    # surface that does not cut itself; testing them only finds the near-contacts of nearly
-    # coplanar neighbours (within eps of each other around the shared vertex), which are not
-    # boundaries. Faces with more corners have diagonals: their triangles may share a vertex and
-    # still cross beyond it (a box face along an n-gon's diagonal), so those pairs stay.
+    # two input triangles that share a vertex: on a surface that does not cut itself they meet
+    # there only, and with eps planes nearly coplanar neighbours would seem to touch around it
+    # (not boundaries). They may still cross or touch beyond it (a roof's edge lying in a wall,
+    # a triangle piercing another from their common corner), so they are tested with the shared
+    # corner on both planes and the other corners on a plane only when they lie in it up to
+    # rounding. Faces with more corners keep eps planes (their triangles meet along diagonals).
     fs = scene.face_sizes
-    keep &= (nshare == 0) | (fs[tface[a]] > 3) | (fs[tface[b]] > 3)
-    a, b = a[keep], b[keep]
+    vpair = (nshare == 1) & (fs[tface[a]] == 3) & (fs[tface[b]] == 3)
     A, B = tv[a], tv[b]
     nA = U.normalize(np.cross(A[:, 1] - A[:, 0], A[:, 2] - A[:, 0]))
     nB = U.normalize(np.cross(B[:, 1] - B[:, 0], B[:, 2] - B[:, 0]))
-    dA, pA, vA, alA, crA = _cross_points(A, nB, B[:, 0], eps)
-    dB, pB, vB, alB, crB = _cross_points(B, nA, A[:, 0], eps)
+    # cheap reject of vertex-sharing pairs: the other two corners of one both strictly on one
+    # side of the other's plane
+    rnd = 1e-6 * eps
+    vi = np.flatnonzero(keep & vpair)
+    for T_, n_, q_ in ((A, nB, B), (B, nA, A)):
+        dd = np.einsum("mkj,mj->mk", T_[vi] - q_[vi, :1], n_[vi])
+        shared = match[vi].any(2) if T_ is A else match[vi].any(1)
+        dd = np.where(np.abs(dd) <= rnd, 0.0, dd)
+        keep[vi[((dd > 0) | shared).all(1) | ((dd < 0) | shared).all(1)]] = False
+    a, b, A, B, nA, nB = a[keep], b[keep], A[keep], B[keep], nA[keep], nB[keep]
+    vp = vpair[keep]
+    thr = np.where(vp, rnd, eps)
+    mk = match[keep]
+    onA = vp[:, None] & mk.any(2)
+    onB = vp[:, None] & mk.any(1)
+    dA, pA, vA, alA, crA = _cross_points(A, nB, B[:, 0], thr, onA)
+    dB, pB, vB, alB, crB = _cross_points(B, nA, A[:, 0], thr, onB)
     coplanar = (dA == 0).all(1) | (dB == 0).all(1)
 
     def apart(d):
