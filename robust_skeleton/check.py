@@ -9,7 +9,7 @@ import numpy as np
 from . import _util as U
 from . import grouping as G
 from .arrangement import Vertices
-from .classify import classify
+from .classify import classify_regions
 from .regions import Regions, region_areas
 from .scene import Scene
 from .tolerances import Tolerances
@@ -23,7 +23,7 @@ def restore_missing(scene, light, eps, tracer, regions: Regions, lit_r, verts, a
         return regions, lit_r
     corners, k = G.csr_gather(scene.face_offsets, miss)
     add = Regions(miss, G.offsets_from_sizes(k), scene.corner_verts[corners], np.full(len(miss), -1))
-    lit_add = classify(scene, light, eps, tracer, add, verts, arr)
+    lit_add = classify_regions(scene, light, eps, tracer, add, verts, arr)
     face = np.concatenate([regions.face, add.face])
     offs = np.concatenate([regions.offsets, regions.offsets[-1] + add.offsets[1:]])
     return (Regions(face, offs, np.concatenate([regions.vids, add.vids]),
@@ -130,7 +130,7 @@ def fallback(scene, light, eps, tracer, arr, regions: Regions, lit_r, verts: Ver
     offs = G.offsets_from_sizes(sizes)
     fb = Regions(np.asarray(f_out, dtype=np.int64), offs,
                  np.concatenate(loops) if loops else np.zeros(0, np.int64), np.full(len(loops), -1))
-    lit_fb = classify(scene, light, eps, tracer, fb, verts2, arr)
+    lit_fb = classify_regions(scene, light, eps, tracer, fb, verts2, arr)
     keep = ~np.isin(regions.face, faces)
     kr = np.flatnonzero(keep)
     L = np.diff(regions.offsets)[kr]

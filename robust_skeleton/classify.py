@@ -12,10 +12,13 @@ from .regions import Regions, region_xy
 from .tolerances import Tolerances
 
 
-def sample_points(scene, regions: Regions, verts, arr, ranks=(0, 3), fracs=(0.5,), only=None):
+def sample_points(scene, regions: Regions, verts, arr, ranks=(0, 3), fracs=(0.5,), only=None,
+                  jitter=False):
     """Points strictly inside each region (or each region flagged in ``only``): from the
     midpoints of its edges of length rank ranks[0] .. ranks[1] - 1 (longest first), a fraction
-    ``fracs`` of the way to the nearest boundary crossing along the inward normal."""
+    ``fracs`` of the way to the nearest boundary crossing along the inward normal. With
+    ``jitter``, the start along the edge and the fraction are drawn (reproducibly) from 0.3-0.7,
+    so that points of a regular grid of faces do not all line up with the scene's lattice."""
     rf, xy = region_xy(scene, regions, verts, arr)
     n = np.diff(regions.offsets)
     ridx = np.repeat(np.arange(len(n)), n)
@@ -35,7 +38,12 @@ def sample_points(scene, regions: Regions, verts, arr, ranks=(0, 3), fracs=(0.5,
     pick = np.tile(np.flatnonzero(sel), len(fracs))
     frac = np.repeat(np.asarray(fracs, dtype=np.float64), int(sel.sum()))
     sr = ridx[pick]
-    m = xy[pick] + 0.5 * e[pick]
+    along = np.full(len(pick), 0.5)
+    if jitter:
+        rng = np.random.default_rng(20261214)
+        along = rng.uniform(0.3, 0.7, len(pick))
+        frac = rng.uniform(0.3, 0.7, len(pick))
+    m = xy[pick] + along[:, None] * e[pick]
     nin = np.stack([-e[pick, 1], e[pick, 0]], axis=1) / np.maximum(L[pick], 1e-300)[:, None]
     nin *= sgn[sr, None]
     # nearest crossing of the inward ray with the region's other edges
@@ -62,7 +70,161 @@ def sample_points(scene, regions: Regions, verts, arr, ranks=(0, 3), fracs=(0.5,
     return sr, P3
 
 
-def classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr) -> np.ndarray:
+def region_neighbours(scene, eps: float, sides, segs, regions: Regions, verts):
+    """Pairs of regions (a, b) that should have one lit state: they share more than eps of a
+    welded edge where the surface goes on smoothly as seen from the light (exactly two faces,
+    one on each side of the edge: neither a silhouette, nor a fold, nor a seam with a third
+    face, nor a face seen edge-on) and along which no boundary segment runs. The lit state
+    changes only across boundary segments (i-edges are segments too) and silhouettes."""
+    E, V = scene.edges, scene.vertices
+    rep, pos, neg = sides
+    cw_all = scene.welded_edge[scene.corner_edge]
+    okc = cw_all >= 0
+    mult = np.bincount(cw_all[okc], minlength=len(pos))
+    smooth = (mult == 2) & (pos == 1) & (neg == 1)
+    # a segment lying along a face edge: a boundary there, which no region edge shows
+    if len(segs.face):
+        k = scene.face_sizes[segs.face]
+        rs = np.repeat(np.arange(len(segs.face)), k)
+        c = scene.face_offsets[segs.face][rs] + G.ragged_arange(k)
+        a, b = V[scene.corner_verts[c]], V[scene.corner_verts[scene.corner_next[c]]]
+        d0, _ = G.point_segment_distance(segs.p0[rs], a, b)
+        d1, _ = G.point_segment_distance(segs.p1[rs], a, b)
+        along = np.maximum(d0, d1) <= Tolerances(eps).merge_points
+        smooth[cw_all[c[along & okc[c]]]] = False
+    n_reg = len(regions.face)
+    # region edges (u -> v) in face f lying on one of f's edges: (scene edge, t_u, t_v)
+    n = np.diff(regions.offsets)
+    rid = np.repeat(np.arange(n_reg), n)
+    u = regions.vids
+    v = regions.vids[G.next_in_rows(regions.offsets)]
+    f = regions.face[rid]
+    # each end: an original vertex, a split vertex on a scene edge (with its parameter), or an
+    # interior point (never on a face edge)
+    n0, ns = verts.n_orig, len(verts.split_t)
+    orig_u, orig_v = u < n0, v < n0
+    spl_u, spl_v = (u >= n0) & (u < n0 + ns), (v >= n0) & (v < n0 + ns)
+    si_u, si_v = np.clip(u - n0, 0, max(ns - 1, 0)), np.clip(v - n0, 0, max(ns - 1, 0))
+    eu = np.where(spl_u, verts.split_edge[si_u], -1) if ns else np.full(len(u), -1)
+    ev = np.where(spl_v, verts.split_edge[si_v], -1) if ns else np.full(len(u), -1)
+    # two original vertices: the scene edge between them, if there is one
+    nv = len(V) + 1
+    ekey = E[:, 0] * nv + E[:, 1]
+    both_o = orig_u & orig_v
+    qk = np.where(both_o, np.minimum(u, v) * nv + np.maximum(u, v), -1)
+    j = np.clip(np.searchsorted(ekey, qk), 0, len(ekey) - 1)
+    e = np.where(both_o, np.where(ekey[j] == qk, j, -1), np.where(spl_u, eu, ev))
+    ok = (orig_u | spl_u) & (orig_v | spl_v) & (e >= 0) & (~(spl_u & spl_v) | (eu == ev))
+    e = np.maximum(e, 0)
+
+    def t_of(x, spl, si):
+        # parameter of an end along edge e, -1 for an original vertex that is not one of its ends
+        t_split = verts.split_t[si] if ns else np.zeros(len(x))
+        return np.where(spl, t_split, np.where(x == E[e, 0], 0.0, np.where(x == E[e, 1], 1.0, -1.0)))
+
+    tu, tv = t_of(u, spl_u, si_u), t_of(v, spl_v, si_v)
+    ok &= (tu >= 0) & (tv >= 0)
+    # the edge must be one of the face's own edges
+    nc = len(scene.corner_face)
+    keys = G.pack_keys(np.r_[scene.corner_face, f], np.r_[scene.corner_edge, e],
+                       bounds=(scene.n_faces, len(E)))
+    fe_s = np.sort(keys[:nc])
+    q = keys[nc:]
+    jj = np.clip(np.searchsorted(fe_s, q), 0, len(fe_s) - 1)
+    ok &= fe_s[jj] == q
+    w = scene.welded_edge[e]
+    ok &= (w >= 0) & smooth[np.maximum(w, 0)]
+    idx = np.flatnonzero(ok)
+    w, f, r = w[idx], f[idx], rid[idx]
+    e = e[idx]
+    flip = scene.weld[E[e, 0]] > scene.weld[E[e, 1]]
+    tu, tv = np.where(flip, 1 - tu[idx], tu[idx]), np.where(flip, 1 - tv[idx], tv[idx])
+    lo, hi = np.minimum(tu, tv), np.maximum(tu, tv)
+    L = np.linalg.norm(V[E[e, 1]] - V[E[e, 0]], axis=1)
+    margin = Tolerances(eps).merge_points / np.maximum(L, 1e-300)
+    # the other face of each smooth welded edge
+    cws = cw_all[okc]
+    cfs = scene.corner_face[okc]
+    sm = smooth[cws]
+    o = np.argsort(cws[sm], kind="stable")
+    pair = cfs[sm][o].reshape(-1, 2)
+    wid = cws[sm][o][::2]
+    other = np.full(len(smooth), -1)
+    first = np.full(len(smooth), -1)
+    first[wid], other[wid] = pair[:, 0], pair[:, 1]
+    g = np.where(f == first[w], other[w], first[w])
+    # intervals sorted by (welded edge, face, start): look up the other face's interval holding
+    # each interval's middle, at least margin inside it
+    keys = G.pack_keys(np.r_[w, w], np.r_[f, np.maximum(g, 0)], bounds=(len(smooth), scene.n_faces))
+    grp, qg = keys[: len(w)], keys[len(w):]
+    ug, gi = np.unique(grp, return_inverse=True)
+    key = 2.0 * gi.ravel() + lo
+    o = np.argsort(key, kind="stable")
+    key_s, hi_s, r_s = key[o], hi[o], r[o]
+    pg = np.clip(np.searchsorted(ug, qg), 0, len(ug) - 1)
+    has = (ug[pg] == qg) & (g >= 0) & (hi - lo > 2 * margin)
+    mid = 0.5 * (lo + hi)
+    qkey = 2.0 * pg + mid
+    j = np.searchsorted(key_s, qkey, side="right") - 1
+    jc = np.clip(j, 0, len(key_s) - 1)
+    good = has & (j >= 0) & (np.floor(key_s[jc] / 2.0) == pg) & (key_s[jc] - 2.0 * pg < mid - margin) \
+        & (hi_s[jc] > mid + margin)
+    return G.unique_pairs(np.minimum(r[good], r_s[jc[good]]), np.maximum(r[good], r_s[jc[good]]))
+
+
+def classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr,
+             neighbours=None) -> tuple[np.ndarray, int]:
+    """Lit flag per region, and how many regions their first two clear rays decided.
+
+    With ``neighbours`` (pairs from :func:`region_neighbours`), every region not seen edge-on
+    first casts two rays from jittered inner points (off its two longest edges). Two clear rays
+    (blocked by a face outright or through one of its edges, or passing farther than eps from
+    every surface) that agree
+    decide their region, unless a neighbour decided so says otherwise (a boundary missing
+    between them, or a ray Embree let through a crack). Grazing rays, such disagreements and
+    all other regions go to the full vote of :func:`classify_regions`, so that no graze decides
+    a region on its own."""
+    n_reg = len(regions.face)
+    lit = np.zeros(n_reg, bool)
+    todo = np.ones(n_reg, bool)
+    n_fast = 0
+    if neighbours is not None and n_reg:
+        f = regions.face
+        cand = ~light.edge_on(scene.face_normals[f], scene.face_centroid[f], scene.face_diameter[f], eps)
+        sr, P = sample_points(scene, regions, verts, arr, ranks=(0, 2), only=cand, jitter=True)
+        D = -light.travel(P)
+        tmax = light.distance(P) - eps
+        tr = tracer.trace(P, D, eps, tmax, ignore=f[sr])
+        blocked = (tr.solid_face >= 0) | tracer.sheet_blocked(P, D, tr, eps, tmax, ignore=f[sr])
+        grazed = np.zeros(len(sr), bool)
+        grazed[tr.graze_ray] = True
+        clear = blocked | (~grazed & ~tr.unresolved)
+        # a region is decided when its rays are all clear and agree
+        nb = np.bincount(sr, weights=clear & blocked, minlength=n_reg)
+        nfree = np.bincount(sr, weights=clear & ~blocked, minlength=n_reg)
+        nray = np.bincount(sr, minlength=n_reg)
+        state = np.where((nray > 0) & (nb == nray), 0, np.where((nray > 0) & (nfree == nray), 1, -1))
+        a, b = neighbours
+        clash = (state[a] >= 0) & (state[b] >= 0) & (state[a] != state[b])
+        state[a[clash]] = -1
+        state[b[clash]] = -1
+        take = state >= 0
+        lit[take] = state[take] == 1
+        todo &= ~take
+        n_fast = int(take.sum())
+    if todo.any():
+        sub = np.flatnonzero(todo)
+        lit[sub] = classify_regions(scene, light, eps, tracer, _subset(regions, sub), verts, arr)
+    return lit, n_fast
+
+
+def _subset(regions: Regions, idx: np.ndarray) -> Regions:
+    n = np.diff(regions.offsets)[idx]
+    c = regions.offsets[idx].repeat(n) + G.ragged_arange(n)
+    return Regions(regions.face[idx], G.offsets_from_sizes(n), regions.vids[c], regions.cycle[idx])
+
+
+def classify_regions(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr) -> np.ndarray:
     """Lit flag per region, by a vote of shadow rays from points inside it. A ray is certain when
     it passes farther than eps from every surface it does not cross; the others are decided by
     the blocker fan and count far less. Regions where no ray was certain get a second, denser
@@ -90,7 +252,7 @@ def shadow_rays(light, eps, tracer: Tracer, P, face):
     D = -light.travel(P)
     tmax = light.distance(P) - eps
     tr = tracer.trace(P, D, eps, tmax, ignore=face)
-    blocked = tr.solid_face >= 0
+    blocked = (tr.solid_face >= 0) | tracer.sheet_blocked(P, D, tr, eps, tmax, ignore=face)
     certain = ~tr.unresolved
     free = np.flatnonzero(~blocked)
     pr, pt = tracer.probe(P, D, free, eps, tmax, ignore=face)

@@ -11,7 +11,7 @@ import numpy as np
 from .arrangement import Arrangement
 from .assemble import assemble
 from .check import area_check, fallback, restore_missing
-from .classify import classify
+from .classify import classify, region_neighbours
 from .intersections import compute_ielements
 from .lights import LIGHTS, Light
 from .planarize import planarize
@@ -83,7 +83,8 @@ def compute_shadows(
         graph, verts, cyc, island_faces = split_faces(arr, sf, q0, q1)
     with timer("classify"):
         regions = regions_of(scene, cyc, verts, arr, island_faces)
-        lit_r = classify(scene, light, eps, tracer, regions, verts, arr)
+        nbrs = region_neighbours(scene, eps, sides, segs, regions, verts)
+        lit_r, n_fast = classify(scene, light, eps, tracer, regions, verts, arr, nbrs)
     with timer("merge"):
         regions, lit_r = merge_equal(arr, graph, verts, cyc, regions, lit_r)
         regions, lit_r = restore_missing(scene, light, eps, tracer, regions, lit_r, verts, arr)
@@ -121,6 +122,7 @@ def compute_shadows(
         split_faces=int(len(np.unique(sf))),
         triangulated_island_faces=int(len(island_faces)),
         fallback_faces=int(len(bad)),
+        single_ray_regions=n_fast,
         rays=int(tracer.n_rays),
         ray_batches=int(tracer.n_queries),
         seconds={k: round(v, 4) for k, v in timer.t.items()},

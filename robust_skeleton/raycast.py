@@ -40,10 +40,14 @@ class _TriangleGrid:
         item, key, self.h, self.base = U.box_cells(lo, hi, per_item=16)
         o = np.argsort(key, kind="stable")
         self.key, self.tri = key[o], ids[item[o]]
+        # each triangle's bounding box, to drop the cell's other triangles before any test
+        self.lo = np.zeros((len(tv), 3))
+        self.hi = np.zeros((len(tv), 3))
+        self.lo[ids], self.hi[ids] = tv[ids].min(1), tv[ids].max(1)
 
     def near(self, P: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
-        """(query index, triangle id) pairs, deduplicated, for triangles whose cells meet the
-        boxes P +- r."""
+        """(query index, triangle id) pairs, deduplicated, for triangles whose bounding boxes
+        meet the boxes P +- r."""
         il = np.floor((P - r - self.base) / self.h).astype(np.int64)
         ih = np.floor((P + r - self.base) / self.h).astype(np.int64)
         q, key = U.cells_of(il, ih)
@@ -52,7 +56,8 @@ class _TriangleGrid:
         c = hi - lo
         qq = np.repeat(q, c)
         tt = self.tri[np.repeat(lo, c) + G.ragged_arange(c)]
-        return G.unique_pairs(qq, tt)
+        near = np.all((P[qq] >= self.lo[tt] - r) & (P[qq] <= self.hi[tt] + r), axis=1)
+        return G.unique_pairs(qq[near], tt[near])
 
 
 class Tracer:
@@ -80,6 +85,67 @@ class Tracer:
         self.n_queries = 0
         self.n_rays = 0
         self._grid = None
+        self._across = None
+
+    @property
+    def across(self) -> np.ndarray:
+        """(t,3) the triangle across each face edge of each triangle when exactly two triangles
+        (of two faces) share that welded edge, else -1."""
+        if self._across is None:
+            tris, tface, treal = self.scene.triangles
+            w = self.scene.weld[self.scene.corner_verts[tris]]
+            wa, wb = w, np.roll(w, -1, axis=1)
+            lo, hi = np.minimum(wa, wb).ravel(), np.maximum(wa, wb).ravel()
+            item = np.arange(lo.size)
+            ok = treal.ravel() & (lo != hi)
+            ok[np.flatnonzero(ok)] &= np.isin(item[ok] // 3, self.tri_ids)
+            item = item[ok]
+            key = G.pack_keys(lo[item], hi[item], bounds=(int(w.max()) + 1, int(w.max()) + 1))
+            o = np.argsort(key, kind="stable")
+            key, item = key[o], item[o]
+            st = G.group_starts(key)
+            size = np.diff(np.r_[np.flatnonzero(st), len(key)])
+            two = np.flatnonzero(st)[size == 2]
+            i, j = item[two], item[two + 1]
+            keep = tface[i // 3] != tface[j // 3]
+            i, j = i[keep], j[keep]
+            out = np.full(len(tris) * 3, -1, dtype=np.int64)
+            out[i], out[j] = j // 3, i // 3
+            self._across = out.reshape(-1, 3)
+        return self._across
+
+    def sheet_blocked(self, O, D, tr: Trace, tmin, tmax, ignore=None) -> np.ndarray:
+        """Rays that cross a surface exactly at one of its edges: the ray grazes an edge shared by
+        two triangles of two faces, passing farther than eps from their other edges, and the two
+        lie on opposite sides of it as seen along the ray. Every line within eps then passes
+        through one of them, so the ray is blocked, as the blocker fan would find, without it.
+        Returns a bool per ray."""
+        out = np.zeros(len(O), bool)
+        ev = np.flatnonzero(tr.graze_class == P.EDGE)
+        if ev.size == 0:
+            return out
+        r, t1, k = tr.graze_ray[ev], tr.graze_tri[ev], tr.graze_elem[ev].astype(np.int64)
+        t2 = self.across[t1, k]
+        ok = t2 >= 0
+        tmin = np.broadcast_to(np.asarray(tmin, dtype=np.float64), (len(O),))
+        tmax = np.broadcast_to(np.asarray(tmax, dtype=np.float64), (len(O),))
+        ok &= (tr.graze_t[ev] > tmin[r] + self.eps) & (tr.graze_t[ev] < tmax[r] - self.eps)
+        if ignore is not None:
+            ok &= (self.tri_face[t1] != ignore[r]) & (self.tri_face[t2] != ignore[r])
+        r, t1, t2, k = r[ok], t1[ok], t2[ok], k[ok]
+        cls, _ = P.classify_stab(O[r], D[r], self.tri_v[t2], self.tri_real[t2], self.eps)
+        T1 = self.tri_v[t1]
+        a = T1[np.arange(len(r)), k]
+        b = T1[np.arange(len(r)), (k + 1) % 3]
+        c1 = T1[np.arange(len(r)), (k + 2) % 3]
+        # the far corner of t2: the one farthest from the shared edge's line
+        T2 = self.tri_v[t2]
+        m = np.cross(b - a, D[r])
+        s1 = U.rowdot(m, c1 - a)
+        s2 = np.einsum("mkj,mj->mk", T2 - a[:, None, :], m)
+        s2 = s2[np.arange(len(r)), np.argmax(np.abs(s2), axis=1)]
+        out[r[(cls == P.EDGE) & (s1 * s2 < 0)]] = True
+        return out
 
     @property
     def grid(self) -> _TriangleGrid:

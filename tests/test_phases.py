@@ -1,7 +1,8 @@
 """One invariant per phase, so that removing or breaking a phase makes a test fail: merging
 equal pieces, splitting pinched cycles, the vertex-graze rule, the nodes where edges end on a
-silhouette (T's), and the triangulation of faces whose islands cannot be bridged. Flags are
-still judged by the independent oracle."""
+silhouette (T's), the triangulation of faces whose islands cannot be bridged, the region
+neighbours and the sheet rule of the classifier's first pass. Flags are still judged by the
+independent oracle."""
 
 from __future__ import annotations
 
@@ -125,3 +126,78 @@ def test_faces_whose_islands_cannot_be_bridged_are_triangulated(monkeypatch):
     assert np.all(np.diff(res.face_offsets)[res.source_face == 0] == 3)  # the ground: triangles
     A = res.face_areas()
     assert abs(A[(res.source_face == 0) & ~res.lit].sum() - 9.0) < 1e-9
+
+
+def _regions_of(sc, light, segs, eps):
+    """The split phase alone: the regions of every face cut by the given segments."""
+    from robust_skeleton.arrangement import Arrangement
+    from robust_skeleton.regions import regions_of, segments_2d, split_faces
+
+    arr = Arrangement(sc, eps)
+    sf, q0, q1 = segments_2d(sc, segs, eps)
+    graph, verts, cyc, isl = split_faces(arr, sf, q0, q1)
+    return regions_of(sc, cyc, verts, arr, isl), verts
+
+
+def _neighbours(V, F, light, seg_list):
+    from robust_skeleton.classify import region_neighbours
+    from robust_skeleton.skeleton import Segments, edge_sides
+
+    sc = Scene.from_polygons(np.asarray(V, float), F)
+    eps = 1e-5 * sc.diagonal
+    f = np.array([s[0] for s in seg_list], dtype=np.int64)
+    p0 = np.array([s[1] for s in seg_list], float).reshape(-1, 3)
+    p1 = np.array([s[2] for s in seg_list], float).reshape(-1, 3)
+    segs = Segments(f, p0, p1)
+    regions, verts = _regions_of(sc, light, segs, eps)
+    a, b = region_neighbours(sc, eps, edge_sides(sc, light, eps), segs, regions, verts)
+    cen = np.array([_region_points(sc, regions, verts, r).mean(0) for r in range(len(regions.face))])
+    return sorted((tuple(np.round(cen[i], 3)), tuple(np.round(cen[j], 3))) for i, j in zip(a, b, strict=True))
+
+
+def _region_points(sc, regions, verts, r):
+    from robust_skeleton.arrangement import Arrangement, pt_xy_of
+
+    vid = regions.vids[regions.offsets[r]:regions.offsets[r + 1]]
+    f = regions.face[r]
+    xy = pt_xy_of(verts, sc, np.full(len(vid), f), vid, Arrangement(sc, 1.0).c2d)
+    o, ax, ay = sc.face_frame
+    return o[f] + ax[f] * xy[:, :1] + ay[f] * xy[:, 1:]
+
+
+def test_region_neighbours_meet_across_smooth_edges_only():
+    """The pairs the classifier cross-checks: regions sharing a stretch of an edge where the
+    surface goes on as seen from the light. Two welded quads: one pair; a segment lying along
+    their common edge, or a fold (the second quad turned back over the first, a silhouette):
+    none; a segment across both quads: the two halves on each side pair up, never across."""
+    sun = Sun((0.3, 0.2, -1.0))
+    V = [[0, 0, 0], [1, 0, 0], [2, 0, 0], [0, 1, 0], [1, 1, 0], [2, 1, 0]]
+    F = [[0, 1, 4, 3], [1, 2, 5, 4]]
+    assert len(_neighbours(V, F, sun, [])) == 1
+    assert _neighbours(V, F, sun, [(0, [1, 0, 0], [1, 1, 0])]) == []
+    folded = [[0, 0, 0], [1, 0, 0], [0.2, 0, 0.1], [0, 1, 0], [1, 1, 0], [0.2, 1, 0.1]]
+    assert _neighbours(folded, F, sun, []) == []
+    cut = [(0, [0, 0.5, 0], [1, 0.5, 0]), (1, [1, 0.5, 0], [2, 0.5, 0])]
+    pairs = _neighbours(V, F, sun, cut)
+    assert len(pairs) == 2
+    for p, q in pairs:
+        assert (p[1] < 0.5) == (q[1] < 0.5), (p, q)
+
+
+def test_a_ray_through_a_shared_edge_of_a_sheet_is_blocked():
+    """Rays from the ground through the common edge of two triangles: blocked when the two lie
+    on opposite sides of the edge seen along the ray (every nearby line meets one of them),
+    without the blocker fan; not blocked at a fold seen edge-on-side (both on one side)."""
+    V = np.array([[-1, 0, 1], [1, 0, 1], [0, 1, 1], [0, -1, 1],  # flat sheet, edge along x
+                  [4, 0, 1], [6, 0, 1], [5, 1, 1], [5, 0.5, 1.5],  # fold: both above y = 0
+                  [-10, -10, 0], [10, -10, 0], [10, 10, 0], [-10, 10, 0]], float)
+    F = [[0, 1, 2], [1, 0, 3], [4, 5, 6], [5, 4, 7], [8, 9, 10, 11]]
+    sc = Scene.from_polygons(V, F)
+    eps = 1e-5 * sc.diagonal
+    tracer = Tracer(sc, eps)
+    P = np.array([[0.3, 0.0, 0.0], [5.3, 0.0, 0.0]])
+    D = np.tile([0.0, 0.0, 1.0], (2, 1))
+    ign = np.full(2, 4)
+    tr = tracer.trace(P, D, eps, np.inf, ignore=ign)
+    assert (tr.solid_face < 0).all()  # Embree's hits are grazes of the edge, not full stabs
+    assert tracer.sheet_blocked(P, D, tr, eps, np.inf, ignore=ign).tolist() == [True, False]
