@@ -32,11 +32,11 @@ class Skeleton:
     Nodes: ``node_edge`` (silhouette edge, an index into ``silhouette_edges``), ``node_t`` (its
     parameter along the edge), ``node_point`` (the point on the edge), ``node_kind`` (light+V,
     light+E+E, light+iV), ``node_other`` (the vertex, the other edge or i-edge, or the pierced
-    face), ``node_n_generators`` (generators merged into the node within eps),
-    ``node_start_blocker`` / ``node_end_blocker`` (face blocking the line before / after the edge,
-    -1 for none) with their points, and ``node_valid`` (the light reaches the generators).
-    Arcs: ``arc_edge``, ``arc_nodes`` (pair of node ids), ``arc_start_blocker``,
-    ``arc_end_blocker`` (face ids or -1) and ``arc_end_points`` (the arc cut by its end blocker).
+    face), ``node_n_generators`` (generators merged into the node within eps); :func:`node_blockers`
+    gives each node's start and end blockers on demand. ``silhouette_free_side``: per silhouette
+    edge, the side (+1/-1) that its faces leave free. Arcs: ``arc_edge``, ``arc_nodes`` (pair of
+    node ids), ``arc_start_blocker``, ``arc_end_blocker`` (face ids or -1) and
+    ``arc_end_points`` (the arc cut by its end blocker).
     """
 
     silhouette_edges: np.ndarray  # (s,2) vertex ids
@@ -47,11 +47,7 @@ class Skeleton:
     node_kind: np.ndarray
     node_other: np.ndarray
     node_n_generators: np.ndarray
-    node_start_blocker: np.ndarray
-    node_end_blocker: np.ndarray
-    node_start_point: np.ndarray
-    node_end_point: np.ndarray
-    node_valid: np.ndarray
+    silhouette_free_side: np.ndarray
     arc_edge: np.ndarray
     arc_nodes: np.ndarray
     arc_start_blocker: np.ndarray
@@ -229,17 +225,12 @@ def _crossings_chunk(scene, light, grid, sil_all, gp0, gp1, gid, eps, part):
     P = A + eAB * s[:, None]
     Q = G0 + (G1 - G0) * u[:, None]
     okc &= light.same_ray(P, Q)
-    out_s = [np.clip(s[okc], 0, 1)]
-    out_e = [si[okc]]
-    out_o = [gi[okc]]
-    # g's end points that come within eps of the edge's line family (collinear overlaps, T's)
-    for Gk in (G0, G1):
-        t_, dist = light.project_to_edge(Gk, A, B)
-        okp = (dist <= eps) & (t_ >= -tol_s) & (t_ <= 1 + tol_s)
-        out_s.append(np.clip(t_[okp], 0, 1))
-        out_e.append(si[okp])
-        out_o.append(gi[okp])
-    return part[np.concatenate(out_e)], np.concatenate(out_s), np.concatenate(out_o), len(si)
+    # An edge g that ends on the silhouette seen from the light (a T) crosses it at u = 0 or 1,
+    # within the tolerance above. An edge running along it within eps (collinear, its wedge the
+    # silhouette's) needs no node of its own: where g ends, the next edge of its face leaves
+    # the wedge and crosses the silhouette there, unless that face lies in the wedge too, and a
+    # face seen edge-on gets its boundaries from _edge_on_segments.
+    return part[si[okc]], np.clip(s[okc], 0, 1), gi[okc], len(si)
 
 
 def build_skeleton(
@@ -351,8 +342,6 @@ def build_skeleton(
         okk = ok[:nsol]
         ep[rec_arc[:nsol][okk], 0] = X0[:nsol][okk]
         ep[rec_arc[:nsol][okk], 1] = X1[:nsol][okk]
-    with timer("validation"):
-        node_lines = _validate_nodes(node_point, node_edge, scene, light, eps, tracer, occ, sil)
     # faces seen edge-on: their boundaries are the light rays through the points where
     # silhouette edges cross their planes (the light + E + E candidates with one of their edges)
     eo = _edge_on_segments(scene, light, eps, iel, sil, ce, ct, gid[co],
@@ -369,7 +358,7 @@ def build_skeleton(
     first = np.sort(first)
     segs = Segments(segs.face[first], segs.p0[first], segs.p1[first])
     sk = Skeleton(
-        E[sil], sil, node_edge, node_t, node_point, node_kind, node_other, node_ngen, *node_lines,
+        E[sil], sil, node_edge, node_t, node_point, node_kind, node_other, node_ngen, occ,
         arc_edge, arc_nodes, back.solid_face, end_b, ep,
         n_candidate_nodes=int(n_cand), n_crossing_pairs=int(n_pairs),
     )
@@ -528,16 +517,30 @@ def _project_to_face(scene: Scene, light, P: np.ndarray, face: np.ndarray):
     return X, ok
 
 
-def _validate_nodes(P, node_edge, scene, light, eps, tracer: Tracer, occ, sil):
-    """Start and end blockers of every node's line (cast both ways from the generators): their
-    faces, their points, and whether the light reaches the generators."""
+@dataclass
+class NodeBlockers:
+    """Per node: the faces blocking its line before and after the silhouette edge (-1 for none),
+    where, and whether the light reaches the generators (no start blocker)."""
+
+    start_face: np.ndarray
+    end_face: np.ndarray
+    start_point: np.ndarray
+    end_point: np.ndarray
+    valid: np.ndarray
+
+
+def node_blockers(sk: Skeleton, scene: Scene, light, eps: float, tracer: Tracer) -> NodeBlockers:
+    """Start and end blockers of every node's line (cast both ways from its generators, moved
+    eps/2 to the silhouette's free side). Two ray batches per node; nothing in the pipeline
+    needs them (``compute_shadows(..., validate_nodes=True)`` counts the valid ones)."""
     V = scene.vertices
     E = scene.edges
+    sil, node_edge, P = sk.silhouette_edge_ids, sk.node_edge, sk.node_point
     u = V[E[sil[node_edge], 1]] - V[E[sil[node_edge], 0]]
-    O = _free_offset(light, P, u, occ[node_edge], Tolerances(eps).free_offset)
+    O = _free_offset(light, P, u, sk.silhouette_free_side[node_edge], Tolerances(eps).free_offset)
     back = tracer.trace(O, -light.travel(O), 0.0, light.distance(O) - eps)
     fw = tracer.trace(O, light.travel(O), 0.0, np.inf)
     tb = np.where(np.isfinite(back.solid_t), back.solid_t, np.nan)
     tf = np.where(np.isfinite(fw.solid_t), fw.solid_t, np.nan)
-    return (back.solid_face, fw.solid_face, O - light.travel(O) * tb[:, None],
-            O + light.travel(O) * tf[:, None], back.solid_face < 0)
+    return NodeBlockers(back.solid_face, fw.solid_face, O - light.travel(O) * tb[:, None],
+                        O + light.travel(O) * tf[:, None], back.solid_face < 0)

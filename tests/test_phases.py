@@ -88,7 +88,8 @@ def test_vertex_graze_is_decided_by_the_faces_around_it():
 
 def test_edges_ending_on_a_silhouette_split_its_arcs():
     """Under a vertical sun, an upper plate's edge runs along the middle of a lower slab's
-    silhouette edge, and the plate's side edges end on it (T's, seen from the light). Nodes at
+    silhouette edge, and the plate's side edges end on it (T's, seen from the light: crossings at
+    the end of an edge, u = 0 or 1 within eps). Nodes at
     those ends split the lower edge into arcs; with one arc only, its middle would start in the
     upper plate's shadow and cast nothing, and the ground would lose the boundary on both sides
     of the plate."""
