@@ -85,22 +85,23 @@ def compute_ielements(scene: Scene, eps: float, tri_ids: np.ndarray) -> IElement
     # rounding. Faces with more corners keep eps planes (their triangles meet along diagonals).
     fs = scene.face_sizes
     vpair = (nshare == 1) & (fs[tface[a]] == 3) & (fs[tface[b]] == 3)
-    A, B = tv[a], tv[b]
-    nA = U.normalize(np.cross(A[:, 1] - A[:, 0], A[:, 2] - A[:, 0]))
-    nB = U.normalize(np.cross(B[:, 1] - B[:, 0], B[:, 2] - B[:, 0]))
+    a, b, match, vpair = a[keep], b[keep], match[keep], vpair[keep]
+    # unit normals once per triangle
+    tn = np.zeros((len(tv), 3))
+    tn[tri_ids] = U.normalize(np.cross(tv[tri_ids, 1] - tv[tri_ids, 0], tv[tri_ids, 2] - tv[tri_ids, 0]))
     # cheap reject of vertex-sharing pairs: the other two corners of one both strictly on one
     # side of the other's plane
     rnd = 1e-6 * eps
-    vi = np.flatnonzero(keep & vpair)
-    for T_, n_, q_ in ((A, nB, B), (B, nA, A)):
-        dd = np.einsum("mkj,mj->mk", T_[vi] - q_[vi, :1], n_[vi])
-        shared = match[vi].any(2) if T_ is A else match[vi].any(1)
+    vi = np.flatnonzero(vpair)
+    keep = np.ones(len(a), bool)
+    for T_, n_, q_, sh in ((a, b, b, match[vi].any(2)), (b, a, a, match[vi].any(1))):
+        dd = np.einsum("mkj,mj->mk", tv[T_[vi]] - tv[q_[vi], :1], tn[n_[vi]])
         dd = np.where(np.abs(dd) <= rnd, 0.0, dd)
-        keep[vi[((dd > 0) | shared).all(1) | ((dd < 0) | shared).all(1)]] = False
-    a, b, A, B, nA, nB = a[keep], b[keep], A[keep], B[keep], nA[keep], nB[keep]
-    vp = vpair[keep]
+        keep[vi[((dd > 0) | sh).all(1) | ((dd < 0) | sh).all(1)]] = False
+    a, b, match, vp = a[keep], b[keep], match[keep], vpair[keep]
+    A, B, nA, nB = tv[a], tv[b], tn[a], tn[b]
     thr = np.where(vp, rnd, eps)
-    mk = match[keep]
+    mk = match
     onA = vp[:, None] & mk.any(2)
     onB = vp[:, None] & mk.any(1)
     dA, pA, vA, alA, crA = _cross_points(A, nB, B[:, 0], thr, onA)

@@ -19,14 +19,14 @@ from .raycast import Tracer
 from .regions import drop_repeats, merge_equal, regions_of, segments_2d, split_faces
 from .result import ShadowResult
 from .scene import Scene
-from .skeleton import build_skeleton, edge_sides
+from .skeleton import build_skeleton, edge_sides, node_blockers
 
 DEFAULT_EPS_RELATIVE = 1e-5
 
 
 _PHASE_START = {
     "setup": 0.0, "intersections": 0.08, "silhouettes": 0.28, "nodes": 0.31, "arcs": 0.43,
-    "validation": 0.47, "split": 0.50, "classify": 0.68, "merge": 0.94, "check": 0.95, "output": 0.96,
+    "split": 0.47, "classify": 0.68, "merge": 0.94, "check": 0.95, "output": 0.96,
 }
 
 
@@ -44,18 +44,39 @@ class _Timer:
         self.t[name] = self.t.get(name, 0.0) + time.perf_counter() - t0
 
 
+def _light_free(scene: Scene, eps: float, timer):
+    """What does not depend on the light: the planarized scene, the ray tracer (Embree's BVH)
+    and the intersection elements. Kept on the Scene for the next run with the same eps (another
+    light, each step of a sun study); a Scene is not to be changed once made."""
+    cache = scene.__dict__.get("_light_free")
+    if cache is not None and cache[0] == eps:
+        tracer = cache[1][2]
+        tracer.n_queries = tracer.n_rays = 0
+        return cache[1]
+    with timer("setup"):
+        inner, back_map = planarize(scene, eps)
+        tracer = Tracer(inner, eps)
+    with timer("intersections"):
+        iel = compute_ielements(inner, eps, tracer.tri_ids)
+    out = (inner, back_map, tracer, iel)
+    scene.__dict__["_light_free"] = (eps, out)
+    return out
+
+
 def default_eps(scene: Scene) -> float:
     """The default eps: 1e-5 times the diagonal of the scene's bounding box."""
     return DEFAULT_EPS_RELATIVE * scene.diagonal
 
 
 def compute_shadows(
-    scene: Scene, light: Light, eps: float | None = None, progress=None
+    scene: Scene, light: Light, eps: float | None = None, progress=None, validate_nodes: bool = False
 ) -> ShadowResult:
     """Exact cast shadows of a sun or point lamp on every face of the scene (see README).
 
     ``progress(phase, fraction)``, if given, is called at the start of every phase; it may raise
-    :class:`Cancelled` (or any exception) to stop the computation, which then returns nothing."""
+    :class:`Cancelled` (or any exception) to stop the computation, which then returns nothing.
+    ``validate_nodes`` also traces every skeleton node's line (its blockers, counted in
+    ``stats["valid_nodes"]``); the result does not depend on it."""
     if not isinstance(scene, Scene):
         raise ValueError("scene must be a robust_skeleton.Scene")
     if not isinstance(light, tuple(LIGHTS.values())):
@@ -68,15 +89,14 @@ def compute_shadows(
         raise ValueError(f"eps must be a positive length, got {eps}")
     timer = _Timer(progress)
     t_all = time.perf_counter()
-    with timer("setup"):
-        user_scene = scene
-        scene, back_map = planarize(scene, eps)
-        tracer = Tracer(scene, eps)
-    with timer("intersections"):
-        iel = compute_ielements(scene, eps, tracer.tri_ids)
+    user_scene = scene
+    scene, back_map, tracer, iel = _light_free(scene, eps, timer)
     with timer("silhouettes"):
         sides = edge_sides(scene, light, eps)
     sk, segs = build_skeleton(scene, light, eps, tracer, iel, timer, sides)
+    if validate_nodes:
+        with timer("validation"):
+            valid_nodes = int(node_blockers(sk, scene, light, eps, tracer).valid.sum())
     with timer("split"):
         arr = Arrangement(scene, eps)
         sf, q0, q1 = segments_2d(scene, segs, eps)
@@ -106,6 +126,8 @@ def compute_shadows(
     if progress is not None:
         progress("done", 1.0)
     st = res.stats
+    if validate_nodes:
+        st["valid_nodes"] = valid_nodes
     st.update(
         faces_in=user_scene.n_faces,
         non_planar_faces=0 if back_map is None else int(np.sum(np.bincount(back_map[0]) > 1)),
@@ -113,7 +135,6 @@ def compute_shadows(
         silhouette_edges=len(sk.silhouette_edges),
         candidate_nodes=sk.n_candidate_nodes,
         nodes=sk.n_nodes,
-        valid_nodes=int(sk.node_valid.sum()),
         arcs=sk.n_arcs,
         crossing_pairs=int(sk.n_crossing_pairs),
         boundary_segments=int(len(sf)),

@@ -47,6 +47,53 @@ def test_box_on_ground_shadow_area():
     assert res.stats["arcs"] > 0 and res.stats["nodes"] > 0
 
 
+def test_node_blockers_on_demand():
+    """Node validation is optional and does not change the result. A box floating over the
+    ground under an oblique sun: the light reaches every node of its silhouette (no start
+    blocker), and the line of a node on the lit side ends on the ground."""
+    from robust_skeleton.skeleton import node_blockers
+
+    b = Builder().quad([-5, -5, 0], [5, -5, 0], [5, 5, 0], [-5, 5, 0]).box((-1, -1, 1), (1, 1, 2))
+    V, F = b.arrays()
+    sc = Scene.from_polygons(V, F)
+    plain = compute_shadows(sc, Sun((0.3, 0.2, -1)))
+    res = compute_shadows(sc, Sun((0.3, 0.2, -1)), validate_nodes=True)
+    assert "valid_nodes" not in plain.stats
+    assert res.stats["valid_nodes"] == res.stats["nodes"] > 0
+    assert np.array_equal(plain.lit, res.lit) and np.array_equal(plain.corner_verts, res.corner_verts)
+    import robust_skeleton.pipeline as PL
+    from robust_skeleton.intersections import compute_ielements
+    from robust_skeleton.raycast import Tracer
+    from robust_skeleton.skeleton import build_skeleton, edge_sides
+
+    eps = 1e-5 * sc.diagonal
+    tr = Tracer(sc, eps)
+    sun = Sun((0.3, 0.2, -1))
+    sk, _ = build_skeleton(sc, sun, eps, tr, compute_ielements(sc, eps, tr.tri_ids), PL._Timer(),
+                           edge_sides(sc, sun, eps))
+    nb = node_blockers(sk, sc, sun, eps, tr)
+    assert nb.valid.all() and (nb.start_face < 0).all()
+    assert (nb.end_face == 0).any()  # lines past the box's lower silhouette end on the ground
+    assert np.allclose(nb.end_point[nb.end_face == 0][:, 2], 0.0, atol=1e-6)
+
+
+def test_light_free_work_is_reused_across_runs():
+    """A second run on the same Scene (another light, a sun study's next step) reuses the
+    planarized scene, the BVH and the intersections, and gives what a fresh Scene gives."""
+    b = Builder().grid(-4, -4, 4, 4, 4, 4).box((-1, -1, -0.5), (1, 1, 1.5)).box((0.5, 0.5, 1.5), (2, 2, 2.5))
+    V, F = b.arrays()
+    sc = Scene.from_polygons(V, F)
+    first = compute_shadows(sc, Sun((0.3, 0.2, -1)))
+    lamp = compute_shadows(sc, PointLight((0.3, -2.0, 4.0)))
+    again = compute_shadows(sc, Sun((0.3, 0.2, -1)))
+    assert "intersections" in first.stats["seconds"] and "intersections" not in lamp.stats["seconds"]
+    fresh = compute_shadows(Scene.from_polygons(V, F), PointLight((0.3, -2.0, 4.0)))
+    for a, b_ in ((lamp, fresh), (again, first)):
+        assert np.array_equal(a.corner_verts, b_.corner_verts) and np.array_equal(a.lit, b_.lit)
+        assert np.array_equal(a.vertices, b_.vertices)
+    assert lamp.stats["rays"] == fresh.stats["rays"]  # counters restart with each run
+
+
 def test_aligned_city_on_grid_diagonal_sun():
     b = Builder().grid(-6, -6, 6, 6, 12, 12, tri=True)
     for i in range(-2, 2):
