@@ -209,10 +209,13 @@ class Blockers:
     def shadowed(self, S, D, tmax, tmin, shift, planes=None, own_source=None, n_dirs=24):
         """For points S and unit directions D toward the light: 1 blocked, 0 free, -1 ambiguous.
         Ambiguous means that moving the ray sideways (origin and end alike) by up to ``shift``
-        changes the answer. Only rays passing within ``shift`` of a polygon's edge can change;
-        those are moved in n_dirs directions, by shift and by shift / 2."""
+        changes the answer, or starting it at tmin / 2 instead of tmin does (a surface met that
+        close to the point: the other slope of a sharp ridge, seen from a point beside it). Only
+        rays passing within ``shift`` of a polygon's edge can change sideways; those are moved
+        in n_dirs directions, by shift and by shift / 2."""
         ref = self.hits(S, D, tmax, tmin, planes, own_source)
         out = ref.astype(int)
+        out[self.hits(S, D, tmax, 0.5 * tmin, planes, own_source) != ref] = -1
         tmax = np.broadcast_to(np.asarray(tmax, float), (len(S),))
         idx = np.flatnonzero(self.near_edges(S, D, tmax, tmin, shift, planes, own_source))
         if idx.size == 0:
