@@ -66,9 +66,10 @@ fuzz: $(VENV_$(COLUMN))/.installed
 demo: $(VENV_$(COLUMN))/.installed
 	$(VPY) scripts/demo.py --out out
 
-## bench: benchmark table (needs ../shared/meshes for the bunny field)
+## bench: benchmark table (needs ../shared/meshes for the bunny field); make bench PROFILE=1 adds
+## each row's top functions under cProfile; BENCH="city room:point" picks rows
 bench: $(VENV_$(COLUMN))/.installed
-	$(VPY) bench/bench.py
+	$(VPY) bench/bench.py $(if $(PROFILE),--profile) $(BENCH)
 
 ## exactness: the oracle on real meshes sunk into a ground, low sun / oblique sun / lamp (needs ../shared/meshes)
 exactness: $(VENV_$(COLUMN))/.installed

@@ -1,9 +1,11 @@
 """Benchmark: one row per scene (run in its own process for its peak memory).
 
-Usage: python bench/bench.py [scene[:light] ...]  (scenes: bunny_field forest city room; light: sun, point)
+Usage: python bench/bench.py [--profile] [scene[:light] ...]
+(scenes: bunny_field forest city room bunny_field2 bunny_field4; light: sun, point)
 Prints faces, silhouette edges, nodes, arcs, output faces, seconds per phase, total, peak memory,
 and the floor: Embree building its BVH and casting one shadow ray per input face; then a table of
 what came out (faces, lit faces and area, a hash of the result arrays) to compare code versions.
+With --profile, each row also runs under cProfile and its top functions (own time) are printed.
 """
 
 from __future__ import annotations
@@ -24,7 +26,20 @@ SUN = (0.4, 0.3, -1.0)
 
 
 
-def one(name: str, light: str) -> dict:
+def _profile_rows(prof, n=15) -> list:
+    """Top functions by own time: (function, calls, own s, cumulative s)."""
+    import pstats
+
+    st = pstats.Stats(prof)
+    rows = []
+    for (file, line, fn), (_, nc, tt, ct, _) in st.stats.items():
+        where = os.path.relpath(file, os.path.join(HERE, "..")) if file.startswith("/") else file
+        rows.append((f"{where}:{line}({fn})", nc, tt, ct))
+    rows.sort(key=lambda r: -r[2])
+    return rows[:n]
+
+
+def one(name: str, light: str, profile: bool = False) -> dict:
     import numpy as np
     import scenes
     from embreex import rtcore_scene as rtcs
@@ -42,9 +57,17 @@ def one(name: str, light: str) -> dict:
         # above the field / bunnies; inside the room: under the ceiling, off-centre
         z = c[2] + 0.8 * (hi[2] - lo[2]) if name != "room" else 2.6
         L = PointLight((c[0] + 0.13 * (hi[0] - lo[0]), c[1] + 0.07 * (hi[1] - lo[1]), z))
+    prof = None
+    if profile:
+        import cProfile
+
+        prof = cProfile.Profile()
+        prof.enable()
     t0 = time.perf_counter()
     res = compute_shadows(sc, L)
     total = time.perf_counter() - t0
+    if prof is not None:
+        prof.disable()
     # floor: Embree, one shadow ray per input face (centroid towards the light)
     t1 = time.perf_counter()
     tris, _, _ = sc.triangles
@@ -66,13 +89,17 @@ def one(name: str, light: str) -> dict:
         scene=name, light=light, faces=sc.n_faces, sil=st["silhouette_edges"], nodes=st["nodes"],
         arcs=st["arcs"], out=st["faces_out"], phases=st["seconds"], total=total,
         peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, floor=floor,
+        single_ray=st.get("single_ray_regions", 0),
+        profile=_profile_rows(prof) if prof is not None else None,
     )
 
 
 def main(argv):
-    if len(argv) >= 2 and argv[0] == "--one":
-        print(json.dumps(one(argv[1], argv[2])))
+    if len(argv) >= 3 and argv[0] == "--one":
+        print(json.dumps(one(argv[1], argv[2], profile=len(argv) > 3 and argv[3] == "--profile")))
         return 0
+    profile = "--profile" in argv
+    argv = [a for a in argv if a != "--profile"]
     jobs = [a.split(":") if ":" in a else (a, "sun") for a in argv] or [
         ("bunny_field", "sun"), ("bunny_field", "point"), ("forest", "sun"), ("city", "sun"),
         ("room", "sun"), ("room", "point"), ("bunny_field2", "sun"), ("bunny_field4", "sun"),
@@ -80,7 +107,8 @@ def main(argv):
     rows = []
     for name, light in jobs:
         out = subprocess.run(
-            [sys.executable, __file__, "--one", name, light], capture_output=True, text=True
+            [sys.executable, __file__, "--one", name, light] + (["--profile"] if profile else []),
+            capture_output=True, text=True,
         )
         if out.returncode != 0:
             print(f"{name}: failed\n{out.stderr[-2000:]}", file=sys.stderr)
@@ -88,8 +116,8 @@ def main(argv):
         rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
         r = rows[-1]
         print(f"# {name}/{light}: {r['total']:.2f} s", file=sys.stderr)
-    phases = ["setup", "intersections", "silhouettes", "nodes", "arcs", "validation", "split",
-              "classify", "merge", "check", "output"]
+    phases = ["setup", "intersections", "silhouettes", "nodes", "arcs", "split", "classify", "merge",
+              "check", "output"]
     print("| scene | light | faces | silh. edges | nodes | arcs | faces out | "
           + " | ".join(phases) + " | total s | peak MB | Embree floor s | ratio |")
     print("|" + "---|" * (11 + len(phases)))
@@ -104,6 +132,12 @@ def main(argv):
     for r in rows:
         print(f"| {r['scene']} | {r['light']} | {r['out']} | {r['lit_faces']} | {r['lit_area']:.6f} | "
               f"{r['area']:.6f} | {r['digest']} |")
+    for r in rows:
+        if r.get("profile"):
+            print(f"\n{r['scene']}/{r['light']}: top functions by own time (cProfile, which slows the run)")
+            print("| function | calls | own s | cumulative s |\n|---|---|---|---|")
+            for fn, nc, tt, ct in r["profile"]:
+                print(f"| `{fn}` | {nc} | {tt:.2f} | {ct:.2f} |")
     return 0
 
 
