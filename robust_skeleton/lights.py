@@ -14,6 +14,27 @@ import numpy as np
 from . import _util as U
 
 
+def _closest_on_edge(G, dirs, A, B):
+    """Parameter t on edge AB closest to the line G + s dirs, and the distance between the lines."""
+    u = dirs
+    v = B - A
+    w0 = G - A
+    a = U.rowdot(u, u)
+    b = U.rowdot(u, v)
+    c = U.rowdot(v, v)
+    d = U.rowdot(u, w0)
+    e = U.rowdot(v, w0)
+    den = a * c - b * b
+    ok = den > 1e-12 * a * c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (b * e - c * d) / den
+        t = (a * e - b * d) / den
+    p1 = G + u * np.where(ok, s, 0)[:, None]
+    p2 = A + v * np.where(ok, t, 0)[:, None]
+    dist = np.where(ok, np.linalg.norm(p1 - p2, axis=1), np.inf)
+    return np.where(ok, t, np.nan), dist
+
+
 @runtime_checkable
 class Light(Protocol):
     """What the pipeline asks of a light, for arrays of points P (n,3) and so on."""
@@ -57,6 +78,11 @@ class Light(Protocol):
 
     def same_ray(self, P: np.ndarray, Q: np.ndarray) -> np.ndarray:
         """Whether P and Q lie on the same side of the light on their common line (always for a sun)."""
+        ...
+
+    def project_to_edge(self, G: np.ndarray, A: np.ndarray, B: np.ndarray):
+        """Parameter on AB met by the light line through G (nan if none), and that line's distance
+        to AB."""
         ...
 
     def chart_segments(self, p0: np.ndarray, p1: np.ndarray, eps: float):
@@ -123,6 +149,10 @@ class Sun:
     def same_ray(self, P, Q):
         return np.ones(len(P), dtype=bool)
 
+    def project_to_edge(self, G, A, B):
+        """Parameter on AB met by the light line through G, and that line's distance to AB."""
+        return _closest_on_edge(G, self.travel(G), A, B)
+
     def chart_segments(self, p0, p1, eps):
         """Segments seen from the light in 2-D charts: (segment index, (chart, start), (chart, end),
         pad). For the sun: one chart, the plane orthogonal to the direction."""
@@ -182,6 +212,9 @@ class PointLight:
 
     def same_ray(self, P, Q):
         return U.rowdot(P - self.p, Q - self.p) > 0
+
+    def project_to_edge(self, G, A, B):
+        return _closest_on_edge(G, G - self.p, A, B)
 
     def chart_segments(self, p0, p1, eps):
         """Segments seen from the lamp on the six faces of a cube around it (gnomonic charts, in

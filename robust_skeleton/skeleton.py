@@ -225,12 +225,21 @@ def _crossings_chunk(scene, light, grid, sil_all, gp0, gp1, gid, eps, part):
     P = A + eAB * s[:, None]
     Q = G0 + (G1 - G0) * u[:, None]
     okc &= light.same_ray(P, Q)
-    # An edge g that ends on the silhouette seen from the light (a T) crosses it at u = 0 or 1,
-    # within the tolerance above. An edge running along it within eps (collinear, its wedge the
-    # silhouette's) needs no node of its own: where g ends, the next edge of its face leaves
-    # the wedge and crosses the silhouette there, unless that face lies in the wedge too, and a
-    # face seen edge-on gets its boundaries from _edge_on_segments.
-    return part[si[okc]], np.clip(s[okc], 0, 1), gi[okc], len(si)
+    out_s = [np.clip(s[okc], 0, 1)]
+    out_e = [si[okc]]
+    out_o = [gi[okc]]
+    # g's end points that come within eps of the edge's line family (collinear overlaps, T's).
+    # An exact T also crosses at u = 0 or 1 above, and where an exactly collinear g ends, the
+    # next edge of its face crosses; within eps of those, on real meshes split once already,
+    # that next edge may leave the wedge too slowly to cross within the tolerance (a re-split
+    # Suzanne under a lamp loses a boundary without these nodes: tests/test_shadows.py)
+    for Gk in (G0, G1):
+        t_, dist = light.project_to_edge(Gk, A, B)
+        okp = (dist <= eps) & (t_ >= -tol_s) & (t_ <= 1 + tol_s)
+        out_s.append(np.clip(t_[okp], 0, 1))
+        out_e.append(si[okp])
+        out_o.append(gi[okp])
+    return part[np.concatenate(out_e)], np.concatenate(out_s), np.concatenate(out_o), len(si)
 
 
 def build_skeleton(
