@@ -88,11 +88,11 @@ def test_vertex_graze_is_decided_by_the_faces_around_it():
 
 def test_edges_ending_on_a_silhouette_split_its_arcs():
     """Under a vertical sun, an upper plate's edge runs along the middle of a lower slab's
-    silhouette edge, and the plate's side edges end on it (T's, seen from the light: crossings at
-    the end of an edge, u = 0 or 1 within eps). Nodes at
+    silhouette edge, and the plate's side edges end on it (T's, seen from the light). Nodes at
     those ends split the lower edge into arcs; with one arc only, its middle would start in the
     upper plate's shadow and cast nothing, and the ground would lose the boundary on both sides
-    of the plate."""
+    of the plate. (Exact T's are also crossings at u = 0 or 1; the rule that adds the end points
+    of edges within eps of a silhouette is what test_resplit_real_meshes_with_a_lamp needs.)"""
     b = Builder()
     b.grid(-2, -3, 6, 4, 4, 4)
     _plate(b, 0, 0, 4, 2, 2.0)  # the lower slab: its edge y = 0 is a silhouette
