@@ -70,12 +70,16 @@ def sample_points(scene, regions: Regions, verts, arr, ranks=(0, 3), fracs=(0.5,
     return sr, P3
 
 
-def region_neighbours(scene, eps: float, sides, segs, regions: Regions, verts):
-    """Pairs of regions (a, b) that should have one lit state: they share more than eps of a
+def region_neighbours(
+    scene, eps: float, sides, segs, regions: Regions, verts
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs of regions (a, b) that should have one lit state: they share more than 2 eps of a
     welded edge where the surface goes on smoothly as seen from the light (exactly two faces,
     one on each side of the edge: neither a silhouette, nor a fold, nor a seam with a third
     face, nor a face seen edge-on) and along which no boundary segment runs. The lit state
-    changes only across boundary segments (i-edges are segments too) and silhouettes."""
+    changes only across boundary segments (i-edges are segments too) and silhouettes, except
+    within eps: pieces whose rays graze (near a smooth mesh's terminator) may still differ, so
+    the classifier uses these pairs to cross-check clear rays, never to share a vote."""
     E, V = scene.edges, scene.vertices
     rep, pos, neg = sides
     cw_all = scene.welded_edge[scene.corner_edge]
