@@ -112,12 +112,9 @@ def region_neighbours(
     eu = np.where(spl_u, verts.split_edge[si_u], -1) if ns else np.full(len(u), -1)
     ev = np.where(spl_v, verts.split_edge[si_v], -1) if ns else np.full(len(u), -1)
     # two original vertices: the scene edge between them, if there is one
-    nv = len(V) + 1
-    ekey = E[:, 0] * nv + E[:, 1]
     both_o = orig_u & orig_v
-    qk = np.where(both_o, np.minimum(u, v) * nv + np.maximum(u, v), -1)
-    j = np.clip(np.searchsorted(ekey, qk), 0, len(ekey) - 1)
-    e = np.where(both_o, np.where(ekey[j] == qk, j, -1), np.where(spl_u, eu, ev))
+    e = np.where(both_o, scene.edge_between(np.where(both_o, u, 0), np.where(both_o, v, 0)),
+                 np.where(spl_u, eu, ev))
     ok = (orig_u | spl_u) & (orig_v | spl_v) & (e >= 0) & (~(spl_u & spl_v) | (eu == ev))
     e = np.maximum(e, 0)
 
@@ -183,11 +180,10 @@ def classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr,
     With ``neighbours`` (pairs from :func:`region_neighbours`), every region not seen edge-on
     first casts two rays from jittered inner points (off its two longest edges). Two clear rays
     (blocked by a face outright or through one of its edges, or passing farther than eps from
-    every surface) that agree
-    decide their region, unless a neighbour decided so says otherwise (a boundary missing
-    between them, or a ray Embree let through a crack). Grazing rays, such disagreements and
-    all other regions go to the full vote of :func:`classify_regions`, so that no graze decides
-    a region on its own."""
+    every surface) that agree decide their region, unless a neighbour decided so says otherwise
+    (a boundary missing between them, or a ray Embree let through a crack). Grazing rays, such
+    disagreements and all other regions go to the full vote of :func:`classify_regions`, so that
+    no graze decides a region on its own."""
     n_reg = len(regions.face)
     lit = np.zeros(n_reg, bool)
     todo = np.ones(n_reg, bool)
@@ -204,7 +200,7 @@ def classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr,
         grazed[tr.graze_ray] = True
         clear = blocked | (~grazed & ~tr.unresolved)
         # a region is decided when its rays are all clear and agree
-        nb = np.bincount(sr, weights=clear & blocked, minlength=n_reg)
+        nb = np.bincount(sr, weights=blocked, minlength=n_reg)
         nfree = np.bincount(sr, weights=clear & ~blocked, minlength=n_reg)
         nray = np.bincount(sr, minlength=n_reg)
         state = np.where((nray > 0) & (nb == nray), 0, np.where((nray > 0) & (nfree == nray), 1, -1))

@@ -101,9 +101,8 @@ def compute_ielements(scene: Scene, eps: float, tri_ids: np.ndarray) -> IElement
     a, b, match, vp = a[keep], b[keep], match[keep], vpair[keep]
     A, B, nA, nB = tv[a], tv[b], tn[a], tn[b]
     thr = np.where(vp, rnd, eps)
-    mk = match
-    onA = vp[:, None] & mk.any(2)
-    onB = vp[:, None] & mk.any(1)
+    onA = vp[:, None] & match.any(2)
+    onB = vp[:, None] & match.any(1)
     dA, pA, vA, alA, crA = _cross_points(A, nB, B[:, 0], thr, onA)
     dB, pB, vB, alB, crB = _cross_points(B, nA, A[:, 0], thr, onB)
     coplanar = (dA == 0).all(1) | (dB == 0).all(1)

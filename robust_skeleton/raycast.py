@@ -92,17 +92,19 @@ class Tracer:
         """(t,3) the triangle across each face edge of each triangle when exactly two triangles
         (of two faces) share that welded edge, else -1."""
         if self._across is None:
-            tris, tface, treal = self.scene.triangles
-            w = self.scene.weld[self.scene.corner_verts[tris]]
-            wa, wb = w, np.roll(w, -1, axis=1)
-            lo, hi = np.minimum(wa, wb).ravel(), np.maximum(wa, wb).ravel()
-            item = np.arange(lo.size)
-            ok = treal.ravel() & (lo != hi)
+            sc = self.scene
+            tris, tface, treal = sc.triangles
+            # a real triangle edge is a face edge: the corner edge of whichever of its two
+            # corners the other follows, and that edge's welded id
+            c0, c1 = tris.ravel(), np.roll(tris, -1, axis=1).ravel()
+            corner = np.where(sc.corner_next[c0] == c1, c0, c1)
+            w = sc.welded_edge[sc.corner_edge[corner]]
+            item = np.arange(w.size)
+            ok = treal.ravel() & (w >= 0)
             ok[np.flatnonzero(ok)] &= np.isin(item[ok] // 3, self.tri_ids)
             item = item[ok]
-            key = G.pack_keys(lo[item], hi[item], bounds=(int(w.max()) + 1, int(w.max()) + 1))
-            o = np.argsort(key, kind="stable")
-            key, item = key[o], item[o]
+            o = np.argsort(w[item], kind="stable")
+            key, item = w[item][o], item[o]
             st = G.group_starts(key)
             size = np.diff(np.r_[np.flatnonzero(st), len(key)])
             two = np.flatnonzero(st)[size == 2]

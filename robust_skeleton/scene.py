@@ -187,7 +187,15 @@ class Scene:
         key = lo * (len(self.vertices) + 1) + hi
         uk, inv = np.unique(key, return_inverse=True)
         E = np.stack([uk // (len(self.vertices) + 1), uk % (len(self.vertices) + 1)], axis=1)
-        return E, inv.ravel()
+        return E, inv.ravel(), uk
+
+    def edge_between(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Edge id joining vertices a and b (row by row), -1 where no face has that edge."""
+        nv = len(self.vertices) + 1
+        uk = self._edge_data[2]
+        q = np.minimum(a, b) * nv + np.maximum(a, b)
+        j = np.clip(np.searchsorted(uk, q), 0, len(uk) - 1)
+        return np.where(uk[j] == q, j, -1)
 
     @cached_property
     def corner_edge_forward(self) -> np.ndarray:
