@@ -54,6 +54,14 @@ class Cycles:
 
 def _point_in_polygon(scene: Scene, face: np.ndarray, xy: np.ndarray, c2d: np.ndarray):
     """Even-odd inside test and distance to the boundary of points in their faces' polygons."""
+    inside = np.zeros(len(face), bool)
+    dmin = np.zeros(len(face))
+    for sl in G.weight_chunks(scene.face_sizes[face]):
+        inside[sl], dmin[sl] = _point_in_polygon_chunk(scene, face[sl], xy[sl], c2d)
+    return inside, dmin
+
+
+def _point_in_polygon_chunk(scene: Scene, face: np.ndarray, xy: np.ndarray, c2d: np.ndarray):
     k = scene.face_sizes[face]
     rep = np.repeat(np.arange(len(face)), k)
     c = scene.face_offsets[face][rep] + G.ragged_arange(k)
@@ -107,6 +115,13 @@ def _merge_close(face: np.ndarray, xy: np.ndarray, g: float) -> np.ndarray:
 
 def _along_boundary(scene: Scene, face, A, B, c2d, eps):
     """Sub-edges AB that run along one edge of their face (both ends within eps of it)."""
+    out = np.zeros(len(face), bool)
+    for sl in G.weight_chunks(scene.face_sizes[face]):
+        out[sl] = _along_boundary_chunk(scene, face[sl], A[sl], B[sl], c2d, eps)
+    return out
+
+
+def _along_boundary_chunk(scene: Scene, face, A, B, c2d, eps):
     k = scene.face_sizes[face]
     rep = np.repeat(np.arange(len(face)), k)
     c = scene.face_offsets[face][rep] + G.ragged_arange(k)
@@ -133,8 +148,10 @@ class Arrangement:
         self.c2d = scene.corner_2d()
 
     # -------------------------------------------------------------- graph
-    def build_graph(self, seg_face, q0, q1) -> tuple[Graph, Vertices]:
-        """Sub-edges of face boundaries and constraint segments (2-D, in face frames)."""
+    def build_graph(self, seg_face, q0, q1, edge_splits=None) -> tuple[Graph, Vertices]:
+        """Sub-edges of face boundaries and constraint segments (2-D, in face frames).
+        ``edge_splits`` = (scene edge, t): splits that the edges must also carry (those that
+        neighbouring faces, built before, put on the edges these faces share with them)."""
         sc, eps = self.scene, self.eps
         c2d = self.c2d
         faces = np.unique(seg_face)
@@ -174,7 +191,7 @@ class Arrangement:
         item_pid1 = np.concatenate([end_pid_b, nc + np.arange(nc)])
         n_pts = n_pts0 + nb
         rec_item, rec_t, rec_pid = [], [], []
-        for A, B in G.pairs_in_groups_chunked(key, s):
+        for A, B in G.pairs_in_groups_chunked(key, s, max_pairs=1_000_000):
             keep = ~(is_b[A] & is_b[B])
             A, B = A[keep], B[keep]
             P0, P1 = it_p0[A], it_p1[A]
@@ -240,8 +257,9 @@ class Arrangement:
         fwd = sc.corner_edge_forward[bcorner]
         te = np.where(fwd, rec_t[onb], 1 - rec_t[onb])
         used_e = np.unique(sc.corner_edge[bc])
-        all_e = np.concatenate([eid, used_e, used_e])
-        all_t = np.concatenate([te, np.zeros(len(used_e)), np.ones(len(used_e))])
+        fix_e, fix_t = edge_splits if edge_splits is not None else (used_e[:0], np.zeros(0))
+        all_e = np.concatenate([eid, used_e, used_e, fix_e])
+        all_t = np.concatenate([te, np.zeros(len(used_e)), np.ones(len(used_e)), fix_t])
         Vv = sc.vertices
         elen = np.linalg.norm(Vv[sc.edges[:, 1]] - Vv[sc.edges[:, 0]], axis=1)
         # a split within eps of an end of its edge is that end (the nearer one); the two ends of
@@ -264,6 +282,11 @@ class Arrangement:
         has1[cl[all_t == 1.0]] = True
         has0 = np.zeros(ncl, bool)
         has0[cl[all_t == 0.0]] = True
+        if len(fix_t):  # a cluster holding a split that must stay takes its value
+            fx = np.flatnonzero(o >= len(o) - len(fix_t))[::-1]
+            fixv = np.full(ncl, np.nan)
+            fixv[cl[fx]] = all_t[fx]  # last write = the first in order
+            cl_t = np.where(np.isnan(fixv), cl_t, fixv)
         cl_t[has1] = 1.0
         cl_t[has0] = 0.0
         is_split = ~(has0 | has1)
@@ -340,9 +363,16 @@ class Arrangement:
     def _on_boundary(self, faces, k, pid, face, xy, a, b):
         """(boundary item, parameter, point id) for the points within eps of a boundary item of
         their face; boundary items are the corners of ``faces`` in order (k corners each)."""
-        eps = self.eps
-        start = np.cumsum(k) - k
         fpos = np.searchsorted(faces, face)
+        start = np.cumsum(k) - k
+        out = [self._on_boundary_chunk(k, start, pid[sl], fpos[sl], xy[sl], a, b)
+               for sl in G.weight_chunks(k[fpos])]
+        if not out:
+            return np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64)
+        return tuple(np.concatenate(c) for c in zip(*out, strict=True))
+
+    def _on_boundary_chunk(self, k, start, pid, fpos, xy, a, b):
+        eps = self.eps
         kk = k[fpos]
         rep = np.repeat(np.arange(len(pid)), kk)
         item = start[fpos].repeat(kk) + G.ragged_arange(kk)

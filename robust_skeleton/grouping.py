@@ -24,6 +24,19 @@ def csr_gather(offsets: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.nd
     return np.repeat(offsets[rows], sizes) + ragged_arange(sizes), sizes
 
 
+def weight_chunks(weights: np.ndarray, max_total: int = 500_000):
+    """Consecutive slices of items whose weights sum to about ``max_total`` each (at least one
+    item each): to bound the memory of work that expands every item into ``weight`` rows."""
+    w = np.asarray(weights, dtype=np.int64)
+    if w.size == 0:
+        return
+    csum = np.cumsum(w)
+    cuts = np.searchsorted(csum, np.arange(max_total, int(csum[-1]), max_total), side="right")
+    bounds = np.unique(np.r_[0, cuts, len(w)])
+    for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
+        yield slice(int(lo), int(hi))
+
+
 def next_in_rows(offsets: np.ndarray) -> np.ndarray:
     """For each item of a CSR layout, the index of the next item of its row, cyclically (the
     next corner of a polygon)."""

@@ -23,13 +23,19 @@ class IElements:
 
 
 def _grid_pairs(tv: np.ndarray, ids: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs of triangles whose boxes (grown by eps) overlap, each once (a < b)."""
     lo = tv[ids].min(1) - eps
     hi = tv[ids].max(1) + eps
     item, key, _, _ = U.box_cells(lo, hi)
-    a, b = G.pairs_in_groups(key, item)
-    # bounding boxes must overlap
-    ok = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
-    return ids[a[ok]], ids[b[ok]]
+    A, B = [], []
+    for a, b in G.pairs_in_groups_chunked(key, item):
+        ok = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
+        A.append(a[ok])
+        B.append(b[ok])
+    if not A:
+        return ids[:0], ids[:0]
+    a, b = G.unique_pairs(np.concatenate(A), np.concatenate(B))  # a pair met in several chunks
+    return ids[a], ids[b]
 
 
 def _cross_points(T: np.ndarray, n: np.ndarray, q: np.ndarray, eps, on_plane=None):
@@ -58,9 +64,22 @@ def _edge_of_corners(two: np.ndarray) -> np.ndarray:
 
 def compute_ielements(scene: Scene, eps: float, tri_ids: np.ndarray) -> IElements:
     """All i-edges and i-vertices between non-adjacent, non-coplanar triangles."""
-    tris, tface, treal = scene.triangles
     tv = scene.tri_vertices
     a, b = _grid_pairs(tv, tri_ids, eps)
+    # unit normals once per triangle
+    tn = np.zeros((len(tv), 3))
+    tn[tri_ids] = U.normalize(np.cross(tv[tri_ids, 1] - tv[tri_ids, 0], tv[tri_ids, 2] - tv[tri_ids, 0]))
+    parts = [_pair_elements(scene, eps, tn, a[sl], b[sl]) for sl in G.weight_chunks(np.ones(len(a)), 400_000)]
+    if not parts:
+        z = np.zeros(0, np.int64)
+        return IElements(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 2), np.int64), z, np.zeros(0), z)
+    return IElements(*(np.concatenate(c) for c in zip(*parts, strict=True)))
+
+
+def _pair_elements(scene: Scene, eps: float, tn: np.ndarray, a: np.ndarray, b: np.ndarray):
+    """The i-edges (p0, p1, faces) and i-vertices (edge, t, face) of candidate triangle pairs."""
+    tris, tface, treal = scene.triangles
+    tv = scene.tri_vertices
     # drop pairs in one face, and pairs that share an edge of both faces (their common boundary);
     # an edge that is a diagonal inside one face is a contact line across that face (a fin), and
     # triangles sharing a vertex may still cross beyond it: those stay
@@ -86,9 +105,6 @@ def compute_ielements(scene: Scene, eps: float, tri_ids: np.ndarray) -> IElement
     fs = scene.face_sizes
     vpair = (nshare == 1) & (fs[tface[a]] == 3) & (fs[tface[b]] == 3)
     a, b, match, vpair = a[keep], b[keep], match[keep], vpair[keep]
-    # unit normals once per triangle
-    tn = np.zeros((len(tv), 3))
-    tn[tri_ids] = U.normalize(np.cross(tv[tri_ids, 1] - tv[tri_ids, 0], tv[tri_ids, 2] - tv[tri_ids, 0]))
     # cheap reject of vertex-sharing pairs: the other two corners of one both strictly on one
     # side of the other's plane
     rnd = 1e-6 * eps
@@ -163,11 +179,4 @@ def compute_ielements(scene: Scene, eps: float, tri_ids: np.ndarray) -> IElement
         vE.append(eid)
         vT.append(t_edge)
         vF.append(tface[other[rr]])
-    return IElements(
-        p0[seg_ok],
-        p1[seg_ok],
-        ef[seg_ok],
-        np.concatenate(vE),
-        np.concatenate(vT),
-        np.concatenate(vF),
-    )
+    return p0[seg_ok], p1[seg_ok], ef[seg_ok], np.concatenate(vE), np.concatenate(vT), np.concatenate(vF)

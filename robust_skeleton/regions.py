@@ -32,7 +32,8 @@ def segments_2d(scene: Scene, segs, eps: float):
 
 
 def split_faces(arr: Arrangement, sf, q0, q1):
-    """Arrangement of all faces with segments; islands get two bridges to the face boundary."""
+    """Arrangement of all faces with segments; islands get two bridges to the face boundary.
+    Returns (graph, vertices, cycles, faces still holding islands, to be triangulated)."""
     sc = arr.scene
     if len(sf) == 0:
         z = np.zeros(0, dtype=np.int64)
@@ -40,45 +41,142 @@ def split_faces(arr: Arrangement, sf, q0, q1):
         verts = Vertices(len(sc.vertices), z, np.zeros(0), z, np.zeros((0, 2)))
         cyc = Cycles(z, z, z, z, z, z, np.zeros(0), z)
         return graph, verts, cyc, z
-    tiny = Tolerances(arr.eps).flat_area  # numerically flat cycles are degenerate, not islands
-    for it in range(2):  # one bridging pass; faces still holding islands get triangulated
-        graph, verts = arr.build_graph(sf, q0, q1)
-        cyc = arr.cycles(graph, verts)
-        # per face: the outer cycle is the most negative; others with negative area are islands
-        neg = cyc.cyc_area < -tiny
-        nneg = np.bincount(cyc.cyc_face[neg], minlength=sc.n_faces)
-        bad = np.flatnonzero(nneg > 1)
-        if bad.size == 0 or it == 1:
+    graph, verts = arr.build_graph(sf, q0, q1)
+    cyc = arr.cycles(graph, verts)
+    bad = _island_faces(arr, cyc)
+    if bad.size == 0:
+        return graph, verts, cyc, bad
+    # one bridging pass over the faces with islands only; the splits that the first pass put on
+    # their edges are kept, so that their neighbours' boundaries still match. A bridge may still
+    # split an edge anew (passing within eps of a concave or busy boundary); the faces on the
+    # other side of that edge are then built again too.
+    bf, b0, b1 = _bridges(arr, cyc, verts, bad)
+    rebuild = bad
+    for _ in range(Tolerances.rebuild_rounds):
+        k = sc.face_sizes[rebuild]
+        bcorner = sc.face_offsets[rebuild].repeat(k) + G.ragged_arange(k)
+        fix = np.isin(verts.split_edge, np.unique(sc.corner_edge[bcorner]))
+        inb = np.isin(sf, rebuild)
+        g2, v2 = arr.build_graph(np.concatenate([sf[inb], bf]), np.concatenate([q0[inb], b0]),
+                                 np.concatenate([q1[inb], b1]),
+                                 edge_splits=(verts.split_edge[fix], verts.split_t[fix]))
+        old_id = _first_pass_split(verts, v2)
+        new_e = np.unique(v2.split_edge[old_id < 0])
+        others = np.setdiff1d(sc.corner_face[np.isin(sc.corner_edge, new_e)], rebuild)
+        if others.size == 0:
+            graph, verts, cyc = _splice(arr, graph, verts, cyc, rebuild, g2, v2, arr.cycles(g2, v2), old_id)
             break
-        outer = np.full(sc.n_faces, -1)
-        ordr = np.argsort(cyc.cyc_area)[::-1]
-        outer[cyc.cyc_face[ordr]] = ordr  # last write = most negative
-        isl = np.flatnonzero(neg & (outer[cyc.cyc_face] != np.arange(len(cyc.cyc_area))))
-        # island vertices in 2-D
-        hc = cyc.he_cycle
-        sel = np.isin(hc, isl)
-        hf, hu, hcs = cyc.he_face[sel], cyc.he_u[sel], hc[sel]
-        xy = pt_xy_of(verts, sc, hf, hu, arr.c2d)
-        o = np.lexsort((xy[:, 0], hcs))
-        first = o[np.r_[True, hcs[o][1:] != hcs[o][:-1]]]
-        last = o[np.r_[hcs[o][1:] != hcs[o][:-1], True]]
-        fI = hf[first]
-        # corners of min and max x of each island's face
-        c2 = arr.c2d
-        k = sc.face_sizes[fI]
-        rep = np.repeat(np.arange(len(fI)), k)
-        cc = sc.face_offsets[fI][rep] + G.ragged_arange(k)
-        cx = c2[cc, 0]
-        om = np.lexsort((cx, rep))
-        cmin = cc[om[np.r_[True, rep[om][1:] != rep[om][:-1]]]]
-        cmax = cc[om[np.r_[rep[om][1:] != rep[om][:-1], True]]]
-        bf = np.concatenate([fI, fI])
-        b0 = np.concatenate([xy[first], xy[last]])
-        b1 = np.concatenate([c2[cmin], c2[cmax]])
-        sf = np.concatenate([sf, bf])
-        q0 = np.concatenate([q0, b0])
-        q1 = np.concatenate([q1, b1])
-    return graph, verts, cyc, bad
+        rebuild = np.union1d(rebuild, others)
+    else:  # not settled: build every face again, with the bridges
+        graph, verts = arr.build_graph(np.concatenate([sf, bf]), np.concatenate([q0, b0]),
+                                       np.concatenate([q1, b1]))
+        cyc = arr.cycles(graph, verts)
+    return graph, verts, cyc, _island_faces(arr, cyc)
+
+
+def _island_faces(arr: Arrangement, cyc: Cycles) -> np.ndarray:
+    """Faces with more than one negative cycle: the outer cycle is the most negative, the others
+    are islands (numerically flat cycles are degenerate, not islands)."""
+    neg = cyc.cyc_area < -Tolerances(arr.eps).flat_area
+    nneg = np.bincount(cyc.cyc_face[neg], minlength=arr.scene.n_faces)
+    return np.flatnonzero(nneg > 1)
+
+
+def _bridges(arr: Arrangement, cyc: Cycles, verts: Vertices, bad: np.ndarray):
+    """Two bridge segments per island of the faces ``bad``: from its leftmost point to the
+    face's leftmost corner, and from its rightmost point to the face's rightmost corner."""
+    sc = arr.scene
+    tiny = Tolerances(arr.eps).flat_area
+    neg = cyc.cyc_area < -tiny
+    outer = np.full(sc.n_faces, -1)
+    ordr = np.argsort(cyc.cyc_area)[::-1]
+    outer[cyc.cyc_face[ordr]] = ordr  # last write = most negative
+    isl = np.flatnonzero(neg & (outer[cyc.cyc_face] != np.arange(len(cyc.cyc_area))))
+    # island vertices in 2-D
+    hc = cyc.he_cycle
+    sel = np.isin(hc, isl)
+    hf, hu, hcs = cyc.he_face[sel], cyc.he_u[sel], hc[sel]
+    xy = pt_xy_of(verts, sc, hf, hu, arr.c2d)
+    o = np.lexsort((xy[:, 0], hcs))
+    first = o[np.r_[True, hcs[o][1:] != hcs[o][:-1]]]
+    last = o[np.r_[hcs[o][1:] != hcs[o][:-1], True]]
+    fI = hf[first]
+    # corners of min and max x of each island's face
+    c2 = arr.c2d
+    k = sc.face_sizes[fI]
+    rep = np.repeat(np.arange(len(fI)), k)
+    cc = sc.face_offsets[fI][rep] + G.ragged_arange(k)
+    cx = c2[cc, 0]
+    om = np.lexsort((cx, rep))
+    cmin = cc[om[np.r_[True, rep[om][1:] != rep[om][:-1]]]]
+    cmax = cc[om[np.r_[rep[om][1:] != rep[om][:-1], True]]]
+    return (np.concatenate([fI, fI]), np.concatenate([xy[first], xy[last]]),
+            np.concatenate([c2[cmin], c2[cmax]]))
+
+
+def _first_pass_split(verts: Vertices, v2: Vertices) -> np.ndarray:
+    """For every edge split of a second build, the first build's split with the same edge and
+    parameter (its index in the split table), or -1."""
+    ns1, ns2 = len(verts.split_t), len(v2.split_t)
+    e_all = np.concatenate([verts.split_edge, v2.split_edge])
+    t_all = np.concatenate([verts.split_t, v2.split_t])
+    src = np.r_[np.zeros(ns1, np.int8), np.ones(ns2, np.int8)]
+    o = np.lexsort((src, t_all, e_all))  # a first-build split sorts just before its equal
+    prev = np.r_[o[:1], o[:-1]]
+    match = (src[prev] == 0) & (e_all[prev] == e_all[o]) & (t_all[prev] == t_all[o])
+    is2 = src[o] == 1
+    out = np.full(ns2, -1, dtype=np.int64)
+    out[o[is2] - ns1] = np.where(match[is2], prev[is2], -1)
+    return out
+
+
+def _splice(arr: Arrangement, graph: Graph, verts: Vertices, cyc: Cycles, faces: np.ndarray,
+            g2: Graph, v2: Vertices, cyc2: Cycles, old_id: np.ndarray):
+    """The first build's arrangement with the faces ``faces`` replaced by a second build of them
+    alone (g2, v2, cyc2). ``old_id``: the first build's split equal to each second-build split
+    (-1 for new ones, which lie on edges of ``faces`` only)."""
+    n0, ns1 = verts.n_orig, len(verts.split_t)
+    new = np.flatnonzero(old_id < 0)
+    nn = len(new)
+    # vertex ids: original vertices stay; the first build's interior points move up by the new
+    # splits; the second build's splits map to the first's or to the new ones, its interior
+    # points come last
+    n_in1 = len(verts.inner_face)
+    split_id = old_id.copy()
+    split_id[new] = ns1 + np.arange(nn)
+    map2 = np.concatenate([np.arange(n0), n0 + split_id,
+                           n0 + ns1 + nn + n_in1 + np.arange(len(v2.inner_face))])
+
+    def map1(x):
+        return np.where(x >= n0 + ns1, x + nn, x)
+
+    rebuilt = np.zeros(arr.scene.n_faces, bool)
+    rebuilt[faces] = True
+    ke = ~rebuilt[graph.face]
+    edge_id = np.cumsum(ke) - 1
+    n_ke = int(ke.sum())
+    gu2, gv2 = map2[g2.u], map2[g2.v]
+    graph = Graph(np.concatenate([graph.face[ke], g2.face]),
+                  np.concatenate([map1(graph.u[ke]), np.minimum(gu2, gv2)]),
+                  np.concatenate([map1(graph.v[ke]), np.maximum(gu2, gv2)]),
+                  np.concatenate([graph.constraint[ke], g2.constraint]))
+    kc = ~rebuilt[cyc.cyc_face]
+    cyc_id = np.cumsum(kc) - 1
+    kh = kc[cyc.he_cycle]
+    he_cycle = np.concatenate([cyc_id[cyc.he_cycle[kh]], cyc2.he_cycle + int(kc.sum())])
+    cyc = Cycles(np.concatenate([cyc.he_face[kh], cyc2.he_face]),
+                 np.concatenate([map1(cyc.he_u[kh]), map2[cyc2.he_u]]),
+                 np.concatenate([map1(cyc.he_v[kh]), map2[cyc2.he_v]]),
+                 np.concatenate([edge_id[cyc.he_edge[kh]], cyc2.he_edge + n_ke]),
+                 he_cycle,
+                 np.concatenate([cyc.cyc_face[kc], cyc2.cyc_face]),
+                 np.concatenate([cyc.cyc_area[kc], cyc2.cyc_area]),
+                 np.flatnonzero(np.r_[True, he_cycle[1:] != he_cycle[:-1]]))
+    verts = Vertices(n0, np.concatenate([verts.split_edge, v2.split_edge[new]]),
+                     np.concatenate([verts.split_t, v2.split_t[new]]),
+                     np.concatenate([verts.inner_face, v2.inner_face]),
+                     np.concatenate([verts.inner_xy, v2.inner_xy]))
+    return graph, verts, cyc
 
 
 @dataclass

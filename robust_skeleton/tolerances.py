@@ -29,6 +29,10 @@ class Tolerances:
     # rounds of pruning dangling edges before tracing cycles; one round per edge of the longest
     # dangling chain, so hitting this cap is an error (arrangement)
     prune_rounds: int = 10000
+    # rounds of growing the set of faces built again with bridges for their islands (each round
+    # adds the faces across edges that a bridge split anew); past it every face is built again
+    # (regions)
+    rebuild_rounds: int = 4
 
     @property
     def planar(self) -> float:
