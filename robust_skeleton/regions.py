@@ -195,8 +195,7 @@ def regions_of(scene: Scene, cyc: Cycles, verts: Vertices, arr, island_faces=Non
     split = np.zeros(scene.n_faces, bool)
     split[cyc.cyc_face] = True
     uf = np.flatnonzero(~split)
-    k = scene.face_sizes[uf]
-    cc = scene.face_offsets[uf].repeat(k) + G.ragged_arange(k)
+    k, uv = _outlines_with_splits(scene, verts, uf)
     isl = np.zeros(scene.n_faces, bool)
     if island_faces is not None and len(island_faces):
         isl[island_faces] = True
@@ -207,7 +206,7 @@ def regions_of(scene: Scene, cyc: Cycles, verts: Vertices, arr, island_faces=Non
     face = np.concatenate([uf, cyc.cyc_face[pos]])
     sizes = np.concatenate([k, L])
     offs = G.offsets_from_sizes(sizes)
-    vids = np.concatenate([scene.corner_verts[cc], cyc.he_u[hi]])
+    vids = np.concatenate([uv, cyc.he_u[hi]])
     cycle = np.concatenate([np.full(len(uf), -1), pos])
     if isl.any():
         tf, tv = triangulate_faces(scene, cyc, verts, arr, np.flatnonzero(isl))
@@ -216,6 +215,32 @@ def regions_of(scene: Scene, cyc: Cycles, verts: Vertices, arr, island_faces=Non
         vids = np.concatenate([vids, tv.ravel()])
         cycle = np.concatenate([cycle, np.full(len(tf), -1)])
     return split_pinched(Regions(face, offs, vids, cycle), scene, verts, arr)
+
+
+def _outlines_with_splits(scene: Scene, verts: Vertices, faces: np.ndarray):
+    """Outlines of unsplit faces with the splits that their neighbours put on their edges, in
+    order (so that the output has no T-junction between a split face and an unsplit one): the
+    size of each outline and its vertex ids."""
+    k = scene.face_sizes[faces]
+    cc = scene.face_offsets[faces].repeat(k) + G.ragged_arange(k)
+    so = np.lexsort((verts.split_t, verts.split_edge))
+    se = verts.split_edge[so]
+    e = scene.corner_edge[cc]
+    first = np.searchsorted(se, e, side="left")
+    m = np.searchsorted(se, e, side="right") - first
+    if not m.any():
+        return k, scene.corner_verts[cc]
+    per = 1 + m  # the corner, then the splits of its edge from this corner on
+    start = np.cumsum(per) - per
+    out = np.empty(int(per.sum()), dtype=np.int64)
+    out[start] = scene.corner_verts[cc]
+    rc = np.repeat(np.arange(len(cc)), m)
+    pos = G.ragged_arange(m)
+    fwd = scene.corner_edge_forward[cc][rc]
+    j = np.where(fwd, first[rc] + pos, first[rc] + m[rc] - 1 - pos)
+    out[start[rc] + 1 + pos] = verts.n_orig + so[j]
+    sizes = np.bincount(np.repeat(np.arange(len(faces)), k), weights=per, minlength=len(faces))
+    return sizes.astype(np.int64), out
 
 
 def triangulate_faces(scene, cyc: Cycles, verts, arr, faces):

@@ -1,4 +1,4 @@
-"""Judge one fuzz scene with the independent oracle: flags and area partition."""
+"""Judge one fuzz scene with the independent oracle: flags, area partition, T-junctions."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 
 from robust_skeleton import PointLight, Scene, Sun, compute_shadows
 
-from .oracle import check_partition, check_shadows
+from .oracle import check_partition, check_shadows, t_junctions
 
 
 def make_light(light):
@@ -28,6 +28,9 @@ def judge(fs, eps=None, per_area=40, n_per_face=4, scene=None):
     off = np.linalg.norm(got - res.vertices[res.corner_verts], axis=1) > res.eps
     if off.any():
         probs = probs + [("corner weights", int(off.sum()))]
+    tj = t_junctions(sc.vertices, sc.face_offsets, sc.corner_verts, res)
+    if tj:  # pieces of two faces sharing an edge that do not meet along it vertex for vertex
+        probs = probs + [("T-junctions", tj[:5])]
     n, bad, where = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, res, fs.light,
                                   n_per_face=n_per_face, per_area=per_area)
     return res, probs, n, bad, np.unique(where)

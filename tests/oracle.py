@@ -344,3 +344,53 @@ def check_partition(scene, res, n_pts=40, seed=1, rel=1e-7):
         if ((count != 1) & ~near).any():
             problems.append((f, "overlap or gap"))
     return problems
+
+
+
+def t_junctions(scene_V, offsets, corners, res, tol=None):
+    """Input edges shared by two input faces (the same two vertices) along which the output
+    pieces of the two faces do not run through the same vertices (within ``tol``, default eps):
+    a T-junction, where the output mesh would open a crack. Returns those edges as (face a,
+    face b, inner vertex count on a's side, on b's side)."""
+    tol = res.eps if tol is None else tol
+    V = np.asarray(scene_V, float)
+    offsets, corners = np.asarray(offsets), np.asarray(corners)
+    w = np.arange(len(V))  # shared = the same two vertices (a soup's faces share none)
+    sides = {}
+    for f in range(len(offsets) - 1):
+        c = corners[offsets[f]:offsets[f + 1]]
+        for i in range(len(c)):
+            a, b = c[i], c[(i + 1) % len(c)]
+            if w[a] != w[b]:
+                sides.setdefault((min(w[a], w[b]), max(w[a], w[b])), []).append((f, a, b))
+    # output edges (end points) of each source face's pieces
+    out_e = {}
+    src = np.asarray(res.source_face)
+    for i in range(len(res.face_offsets) - 1):
+        c = res.corner_verts[res.face_offsets[i]:res.face_offsets[i + 1]]
+        out_e.setdefault(int(src[i]), []).append(np.stack([c, np.roll(c, -1)], axis=1))
+    out_e = {f: (res.vertices[np.concatenate(e)[:, 0]], res.vertices[np.concatenate(e)[:, 1]])
+             for f, e in out_e.items()}
+    bad = []
+    for fs in sides.values():
+        if len(fs) != 2 or fs[0][0] == fs[1][0]:
+            continue
+        (fa, a, b), (fb, _, _) = fs
+        P, Q = V[a], V[b]
+        d = Q - P
+        L = np.linalg.norm(d)
+        ts = []
+        for f in (fa, fb):
+            # the ends of the piece edges that run along this edge (split vertices lie on it up
+            # to rounding; a vertex a fraction of tol away is an inner point near it)
+            along = []
+            for X in out_e[f]:
+                t = (X - P) @ d / (L * L)
+                dist = np.linalg.norm(P + t[:, None] * d - X, axis=1)
+                along.append((t, (dist <= 1e-3 * tol) & (t * L >= -tol) & ((1 - t) * L >= -tol)))
+            on = along[0][1] & along[1][1]
+            t = np.unique(np.concatenate([along[0][0][on], along[1][0][on]]))
+            ts.append(t[(t * L > tol) & ((1 - t) * L > tol)])
+        if len(ts[0]) != len(ts[1]) or (len(ts[0]) and np.abs(ts[0] - ts[1]).max() * L > tol):
+            bad.append((fa, fb, len(ts[0]), len(ts[1])))
+    return bad

@@ -12,7 +12,7 @@ from robust_skeleton import Scene, Sun, compute_shadows
 from robust_skeleton.classify import shadow_rays
 from robust_skeleton.raycast import Tracer
 
-from .oracle import check_partition, check_shadows
+from .oracle import check_partition, check_shadows, t_junctions
 from .scenes import Builder
 
 DOWN = (0.0, 0.0, -1.0)
@@ -202,3 +202,35 @@ def test_a_ray_through_a_shared_edge_of_a_sheet_is_blocked():
     tr = tracer.trace(P, D, eps, np.inf, ignore=ign)
     assert (tr.solid_face < 0).all()  # Embree's hits are grazes of the edge, not full stabs
     assert tracer.sheet_blocked(P, D, tr, eps, np.inf, ignore=ign).tolist() == [True, False]
+
+
+def test_faces_with_islands_are_built_again_alone(monkeypatch):
+    """The arrangement is built a second time for the faces holding islands only (with their
+    bridges), keeping the splits that their neighbours put on their shared edges: the same
+    split as building every face again, and no T-junction on the shared edge."""
+    from robust_skeleton.arrangement import Arrangement
+    from robust_skeleton.tolerances import Tolerances
+
+    b = Builder().grid(0, 0, 8, 2, 4, 1)  # four welded quads; the first holds the island
+    _plate(b, 0.5, 0.5, 1.5, 1.5, 1.0)  # its shadow: an island in the first quad
+    _plate(b, 1.7, 0.2, 2.5, 0.4, 2.0)  # a shadow across the edge x = 2 to the second quad
+    built = []
+    real = Arrangement.build_graph
+
+    def counting(self, seg_face, *a, **kw):
+        built.append(np.unique(seg_face))
+        return real(self, seg_face, *a, **kw)
+
+    monkeypatch.setattr(Arrangement, "build_graph", counting)
+    sc, res = _judge(b, DOWN)
+    assert [f.tolist() for f in built] == [[0, 1], [0]]
+    assert not t_junctions(sc.vertices, sc.face_offsets, sc.corner_verts, res)
+    built.clear()
+    monkeypatch.setattr(Tolerances, "rebuild_rounds", 0)  # every face built again
+    _, full = _judge(b, DOWN)
+    assert [f.tolist() for f in built] == [[0, 1], [0, 1]]
+    lit = np.bincount(res.source_face, res.face_areas() * res.lit, minlength=sc.n_faces)
+    lit_full = np.bincount(full.source_face, full.face_areas() * full.lit, minlength=sc.n_faces)
+    assert np.allclose(lit, lit_full, rtol=0, atol=1e-12)
+    assert np.isclose(lit[0], 4 - 1 - 0.3 * 0.2)
+    assert res.n_faces == full.n_faces and len(res.vertices) == len(full.vertices)

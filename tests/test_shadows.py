@@ -7,7 +7,7 @@ import pytest
 
 from robust_skeleton import PointLight, Scene, Sun, compute_shadows
 
-from .oracle import check_partition, check_shadows
+from .oracle import check_partition, check_shadows, t_junctions
 from .scenes import Builder
 
 DIAG_SUN = (1.0, 1.0, -1.0)  # along a diagonal: shadow edges run through grid vertices
@@ -29,6 +29,9 @@ def run(builder: Builder, direction, n_per_face=6, eps=None, min_checked=20, max
     assert n >= min_checked, f"only {n} oracle points were unambiguous"
     wrong = sorted(set(where.tolist()))[:10]
     assert bad == 0, f"{bad} of {n} oracle points disagree, in output faces {wrong}"
+    # no T-junction: where two input faces share an edge, their pieces share its vertices
+    tj = t_junctions(sc.vertices, sc.face_offsets, sc.corner_verts, res)
+    assert not tj, f"T-junctions on {len(tj)} shared edges: {tj[:5]}"
     # every input face is in the output; output polygons have no repeated vertex
     assert set(res.source_face.tolist()) == set(range(sc.n_faces))
     for i in range(res.n_faces):
@@ -355,6 +358,8 @@ def test_demo_scene_with_subdivided_suzanne():
     assert n > 8000 and bad == 0, (n, bad)
     assert set(res.source_face.tolist()) == set(range(sc.n_faces))
     assert not check_partition(sc, res)
+    tj = t_junctions(sc.vertices, sc.face_offsets, sc.corner_verts, res)
+    assert not tj, f"T-junctions on {len(tj)} shared edges: {tj[:5]}"
 
 
 def test_one_scene_two_suns_same_as_fresh_scenes():
