@@ -195,7 +195,7 @@ def regions_of(scene: Scene, cyc: Cycles, verts: Vertices, arr, island_faces=Non
     split = np.zeros(scene.n_faces, bool)
     split[cyc.cyc_face] = True
     uf = np.flatnonzero(~split)
-    k, uv = _outlines_with_splits(scene, verts, uf)
+    k, uv = _outlines_with_splits(scene, verts, uf, scene.face_area[uf] > Tolerances(arr.eps).flat_area)
     isl = np.zeros(scene.n_faces, bool)
     if island_faces is not None and len(island_faces):
         isl[island_faces] = True
@@ -217,17 +217,18 @@ def regions_of(scene: Scene, cyc: Cycles, verts: Vertices, arr, island_faces=Non
     return split_pinched(Regions(face, offs, vids, cycle), scene, verts, arr)
 
 
-def _outlines_with_splits(scene: Scene, verts: Vertices, faces: np.ndarray):
+def _outlines_with_splits(scene: Scene, verts: Vertices, faces: np.ndarray, real: np.ndarray):
     """Outlines of unsplit faces with the splits that their neighbours put on their edges, in
     order (so that the output has no T-junction between a split face and an unsplit one): the
-    size of each outline and its vertex ids."""
+    size of each outline and its vertex ids. Faces not ``real`` (numerically flat: their edges
+    overlap, so splits would fold the outline) keep their corners only."""
     k = scene.face_sizes[faces]
     cc = scene.face_offsets[faces].repeat(k) + G.ragged_arange(k)
     so = np.lexsort((verts.split_t, verts.split_edge))
     se = verts.split_edge[so]
     e = scene.corner_edge[cc]
     first = np.searchsorted(se, e, side="left")
-    m = np.searchsorted(se, e, side="right") - first
+    m = (np.searchsorted(se, e, side="right") - first) * np.repeat(real, k)
     if not m.any():
         return k, scene.corner_verts[cc]
     per = 1 + m  # the corner, then the splits of its edge from this corner on

@@ -350,8 +350,8 @@ def check_partition(scene, res, n_pts=40, seed=1, rel=1e-7):
 def t_junctions(scene_V, offsets, corners, res, tol=None):
     """Input edges shared by two input faces (the same two vertices) along which the output
     pieces of the two faces do not run through the same vertices (within ``tol``, default eps):
-    a T-junction, where the output mesh would open a crack. Returns those edges as (face a,
-    face b, inner vertex count on a's side, on b's side)."""
+    a T-junction, where the output mesh would open a crack. Faces thinner than ``tol`` are left
+    out. Returns those edges as (face a, face b, inner vertex count on a's side, on b's side)."""
     tol = res.eps if tol is None else tol
     V = np.asarray(scene_V, float)
     offsets, corners = np.asarray(offsets), np.asarray(corners)
@@ -359,6 +359,10 @@ def t_junctions(scene_V, offsets, corners, res, tol=None):
     sides = {}
     for f in range(len(offsets) - 1):
         c = corners[offsets[f]:offsets[f + 1]]
+        P = V[c]
+        area = 0.5 * np.linalg.norm(np.cross(P, np.roll(P, -1, axis=0)).sum(0))
+        if area <= tol * np.linalg.norm(np.roll(P, -1, axis=0) - P, axis=1).max():
+            continue  # a face thinner than tol covers nothing: no crack can open beside it
         for i in range(len(c)):
             a, b = c[i], c[(i + 1) % len(c)]
             if w[a] != w[b]:
