@@ -69,7 +69,8 @@ def compute_ielements(scene: Scene, eps: float, tri_ids: np.ndarray) -> IElement
     # unit normals once per triangle
     tn = np.zeros((len(tv), 3))
     tn[tri_ids] = U.normalize(np.cross(tv[tri_ids, 1] - tv[tri_ids, 0], tv[tri_ids, 2] - tv[tri_ids, 0]))
-    parts = [_pair_elements(scene, eps, tn, a[sl], b[sl]) for sl in G.weight_chunks(np.ones(len(a)), 400_000)]
+    step = 400_000  # pairs per chunk: bounds the memory of the per-pair arrays
+    parts = [_pair_elements(scene, eps, tn, a[i:i + step], b[i:i + step]) for i in range(0, len(a), step)]
     if not parts:
         z = np.zeros(0, np.int64)
         return IElements(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 2), np.int64), z, np.zeros(0), z)
