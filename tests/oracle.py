@@ -346,7 +346,6 @@ def check_partition(scene, res, n_pts=40, seed=1, rel=1e-7):
     return problems
 
 
-
 def t_junctions(scene_V, offsets, corners, res, tol=None):
     """Input edges shared by two input faces (the same two vertices) along which the output
     pieces of the two faces do not run through the same vertices (within ``tol``, default eps):
@@ -355,7 +354,6 @@ def t_junctions(scene_V, offsets, corners, res, tol=None):
     tol = res.eps if tol is None else tol
     V = np.asarray(scene_V, float)
     offsets, corners = np.asarray(offsets), np.asarray(corners)
-    w = np.arange(len(V))  # shared = the same two vertices (a soup's faces share none)
     sides = {}
     for f in range(len(offsets) - 1):
         c = corners[offsets[f]:offsets[f + 1]]
@@ -365,8 +363,8 @@ def t_junctions(scene_V, offsets, corners, res, tol=None):
             continue  # a face thinner than tol covers nothing: no crack can open beside it
         for i in range(len(c)):
             a, b = c[i], c[(i + 1) % len(c)]
-            if w[a] != w[b]:
-                sides.setdefault((min(w[a], w[b]), max(w[a], w[b])), []).append((f, a, b))
+            if a != b:  # shared = the same two vertex ids (a soup's faces share none)
+                sides.setdefault((min(a, b), max(a, b)), []).append((f, a, b))
     # output edges (end points) of each source face's pieces
     out_e = {}
     src = np.asarray(res.source_face)
