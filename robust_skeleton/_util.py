@@ -92,6 +92,31 @@ def box_cells(
     return item, key, h, base
 
 
+def level_cells(
+    lo: np.ndarray, hi: np.ndarray, span: int = 3, ratio: float = 4.0, first: float = 2.0
+) -> list[tuple[np.ndarray, np.ndarray, float, np.ndarray]]:
+    """Uniform 3-D grids for axis-aligned boxes (lo, hi) of mixed sizes, one per size class:
+    the first cell size is ``first`` times the median box extent, each next one ``ratio`` times
+    larger, and each box goes to the first grid where it spans at most ``span`` cells per axis. Returns
+    (item, packed cell key, cell size, base corner) per grid that holds boxes."""
+    ext = np.max(hi - lo, axis=1)
+    base = lo.min(0) if len(lo) else np.zeros(3)
+    h = max(first * float(np.median(ext)) if len(ext) else 1.0, 1e-300)
+    top = float(np.max(hi - base)) if len(lo) else 0.0
+    left = np.arange(len(lo))
+    out = []
+    while left.size:
+        il = np.floor((lo[left] - base) / h).astype(np.int64)
+        ih = np.floor((hi[left] - base) / h).astype(np.int64)
+        fit = (np.all(ih - il < span, axis=1) | (top / h < span)) & (top / h < GRID_M)
+        if fit.any():
+            item, key = cells_of(il[fit], ih[fit])
+            out.append((left[fit][item], key, h, base))
+        left = left[~fit]
+        h *= ratio
+    return out
+
+
 def cells_of(il: np.ndarray, ih: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Every cell of integer boxes il..ih (inclusive, 3-D): (box index, packed cell key)."""
     n = ih - il + 1

@@ -32,32 +32,41 @@ class Trace:
 
 
 class _TriangleGrid:
-    """Triangles hashed into a uniform 3-D grid: which triangles lie near given points."""
+    """Triangles hashed into uniform 3-D grids, one per size class (a fine mesh on a coarse
+    ground would otherwise set one cell size for all): which triangles lie near given points."""
 
     def __init__(self, tv: np.ndarray, ids: np.ndarray, eps: float):
-        lo = tv[ids].min(1) - eps
-        hi = tv[ids].max(1) + eps
-        item, key, self.h, self.base = U.box_cells(lo, hi, per_item=16)
-        o = np.argsort(key, kind="stable")
-        self.key, self.tri = key[o], ids[item[o]]
-        # each triangle's bounding box, to drop the cell's other triangles before any test
-        self.lo = np.zeros((len(tv), 3))
-        self.hi = np.zeros((len(tv), 3))
-        self.lo[ids], self.hi[ids] = tv[ids].min(1), tv[ids].max(1)
+        tlo, thi = tv[ids].min(1), tv[ids].max(1)
+        # per grid: its occupied cells (sorted keys, start of each in the entries), and per
+        # entry the triangle and its bounding box, in cell order
+        self.levels = []
+        for item, key, h, base in U.level_cells(tlo - eps, thi + eps):
+            o = np.argsort(key, kind="stable")
+            cells, start = np.unique(key[o], return_index=True)
+            it = item[o]
+            self.levels.append((cells, np.r_[start, len(o)], ids[it], tlo[it], thi[it], h, base))
 
     def near(self, P: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
         """(query index, triangle id) pairs, deduplicated, for triangles whose bounding boxes
         meet the boxes P +- r."""
-        il = np.floor((P - r - self.base) / self.h).astype(np.int64)
-        ih = np.floor((P + r - self.base) / self.h).astype(np.int64)
-        q, key = U.cells_of(il, ih)
-        lo = np.searchsorted(self.key, key, side="left")
-        hi = np.searchsorted(self.key, key, side="right")
-        c = hi - lo
-        qq = np.repeat(q, c)
-        tt = self.tri[np.repeat(lo, c) + G.ragged_arange(c)]
-        near = np.all((P[qq] >= self.lo[tt] - r) & (P[qq] <= self.hi[tt] + r), axis=1)
-        return G.unique_pairs(qq[near], tt[near])
+        qs, ts = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
+        for cells, start, tri, elo, ehi, h, base in self.levels:
+            q, key = U.cells_of(np.floor((P - r - base) / h).astype(np.int64),
+                                np.floor((P + r - base) / h).astype(np.int64))
+            j = np.minimum(np.searchsorted(cells, key), len(cells) - 1)
+            ok = cells[j] == key
+            q, j = q[ok], j[ok]
+            c = start[j + 1] - start[j]
+            q = np.repeat(q, c)
+            e = np.repeat(start[j], c) + G.ragged_arange(c)
+            # box test one axis at a time, keeping only the survivors
+            for ax in range(3):
+                p = P[q, ax]
+                m = (p >= elo[e, ax] - r) & (p <= ehi[e, ax] + r)
+                q, e = q[m], e[m]
+            qs.append(q)
+            ts.append(tri[e])
+        return G.unique_pairs(np.concatenate(qs), np.concatenate(ts))
 
 
 class Tracer:
