@@ -69,22 +69,28 @@ def compute_ielements(scene: Scene, eps: float, tri_ids: np.ndarray) -> IElement
     # unit normals once per triangle
     tn = np.zeros((len(tv), 3))
     tn[tri_ids] = U.normalize(np.cross(tv[tri_ids, 1] - tv[tri_ids, 0], tv[tri_ids, 2] - tv[tri_ids, 0]))
+    # welded corner vertices of every triangle, and its plane's offset along the normal
+    tris, _, _ = scene.triangles
+    w = scene.weld[scene.corner_verts[tris]]
+    off = U.rowdot(tn, tv[:, 0])
     step = 400_000  # pairs per chunk: bounds the memory of the per-pair arrays
-    parts = [_pair_elements(scene, eps, tn, a[i:i + step], b[i:i + step]) for i in range(0, len(a), step)]
+    parts = [_pair_elements(scene, eps, tn, off, w, a[i:i + step], b[i:i + step])
+             for i in range(0, len(a), step)]
     if not parts:
         z = np.zeros(0, np.int64)
         return IElements(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 2), np.int64), z, np.zeros(0), z)
     return IElements(*(np.concatenate(c) for c in zip(*parts, strict=True)))
 
 
-def _pair_elements(scene: Scene, eps: float, tn: np.ndarray, a: np.ndarray, b: np.ndarray):
-    """The i-edges (p0, p1, faces) and i-vertices (edge, t, face) of candidate triangle pairs."""
+def _pair_elements(scene: Scene, eps: float, tn: np.ndarray, off: np.ndarray, w: np.ndarray,
+                   a: np.ndarray, b: np.ndarray):
+    """The i-edges (p0, p1, faces) and i-vertices (edge, t, face) of candidate triangle pairs
+    (triangle unit normals ``tn``, plane offsets ``off``, welded corner vertices ``w``)."""
     tris, tface, treal = scene.triangles
     tv = scene.tri_vertices
     # drop pairs in one face, and pairs that share an edge of both faces (their common boundary);
     # an edge that is a diagonal inside one face is a contact line across that face (a fin), and
     # triangles sharing a vertex may still cross beyond it: those stay
-    w = scene.weld[scene.corner_verts[tris]]
     keep = tface[a] != tface[b]
     match = np.stack([w[a, i] == w[b, j] for i in range(3) for j in range(3)], axis=1).reshape(-1, 3, 3)
     nshare = match.sum((1, 2))
@@ -111,8 +117,11 @@ def _pair_elements(scene: Scene, eps: float, tn: np.ndarray, a: np.ndarray, b: n
     rnd = 1e-6 * eps
     vi = np.flatnonzero(vpair)
     keep = np.ones(len(a), bool)
-    for T_, n_, q_, sh in ((a, b, b, match[vi].any(2)), (b, a, a, match[vi].any(1))):
-        dd = np.einsum("mkj,mj->mk", tv[T_[vi]] - tv[q_[vi], :1], tn[n_[vi]])
+    for T_, n_, sh in ((a, b, match[vi].any(2)), (b, a, match[vi].any(1))):
+        N = tn[n_[vi]]
+        X = tv[T_[vi]]
+        dd = X[:, :, 0] * N[:, None, 0] + X[:, :, 1] * N[:, None, 1] + X[:, :, 2] * N[:, None, 2] \
+            - off[n_[vi], None]
         dd = np.where(np.abs(dd) <= rnd, 0.0, dd)
         keep[vi[((dd > 0) | sh).all(1) | ((dd < 0) | sh).all(1)]] = False
     a, b, match, vp = a[keep], b[keep], match[keep], vpair[keep]
