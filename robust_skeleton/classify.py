@@ -13,12 +13,19 @@ from .tolerances import Tolerances
 
 
 def sample_points(scene, regions: Regions, verts, arr, ranks=(0, 3), fracs=(0.5,), only=None,
-                  jitter=False):
+                  jitter=False, clearance=False):
     """Points strictly inside each region (or each region flagged in ``only``): from the
     midpoints of its edges of length rank ranks[0] .. ranks[1] - 1 (longest first), a fraction
     ``fracs`` of the way to the nearest boundary crossing along the inward normal. With
     ``jitter``, the start along the edge and the fraction are drawn (reproducibly) from 0.3-0.7,
-    so that points of a regular grid of faces do not all line up with the scene's lattice."""
+    so that points of a regular grid of faces do not all line up with the scene's lattice.
+    Returns (region, point), and with ``clearance`` also each point's distance to its region's
+    outline."""
+    if only is not None:
+        idx = np.flatnonzero(only)
+        out = sample_points(scene, _subset(regions, idx), verts, arr, ranks, fracs, None, jitter,
+                            clearance)
+        return (idx[out[0]],) + out[1:]
     rf, xy = region_xy(scene, regions, verts, arr)
     n = np.diff(regions.offsets)
     ridx = np.repeat(np.arange(len(n)), n)
@@ -33,8 +40,6 @@ def sample_points(scene, regions: Regions, verts, arr, ranks=(0, 3), fracs=(0.5,
     rank = np.empty(len(o), dtype=np.int64)
     rank[o] = pos
     sel = (rank >= ranks[0]) & (rank < ranks[1])
-    if only is not None:
-        sel &= only[ridx]
     pick = np.tile(np.flatnonzero(sel), len(fracs))
     frac = np.repeat(np.asarray(fracs, dtype=np.float64), int(sel.sum()))
     sr = ridx[pick]
@@ -67,7 +72,12 @@ def sample_points(scene, regions: Regions, verts, arr, ranks=(0, 3), fracs=(0.5,
     f = regions.face[sr]
     o3, ax, ay = scene.face_frame
     P3 = o3[f] + ax[f] * pts[:, :1] + ay[f] * pts[:, 1:]
-    return sr, P3
+    if not clearance:
+        return sr, P3
+    d, _ = G.point_segment_distance(pts[s_rep], a, b)
+    dmin = np.full(len(pick), np.inf)
+    np.minimum.at(dmin, s_rep, d)
+    return sr, P3, dmin
 
 
 def region_neighbours(
@@ -175,36 +185,35 @@ def region_neighbours(
 
 def classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr,
              neighbours=None) -> tuple[np.ndarray, int]:
-    """Lit flag per region, and how many regions their first two clear rays decided.
+    """Lit flag per region, and how many regions clear rays decided without the full vote.
 
     With ``neighbours`` (pairs from :func:`region_neighbours`), every region not seen edge-on
-    first casts two rays from jittered inner points (off its two longest edges). Two clear rays
-    (blocked by a face outright or through one of its edges, or passing farther than eps from
-    every surface) that agree decide their region, unless a neighbour decided so says otherwise
-    (a boundary missing between them, or a ray Embree let through a crack). Grazing rays, such
-    disagreements and all other regions go to the full vote of :func:`classify_regions`, so that
-    no graze decides a region on its own."""
+    first casts one ray from a jittered inner point (off its longest edge). A clear ray (blocked
+    by a face outright or through one of its edges, or passing farther than eps from every
+    surface) decides its region when a neighbour's clear ray agrees; a region that no neighbour
+    confirms casts a second ray (off its second longest edge), and two clear rays that agree
+    decide it. A decided region that a decided neighbour contradicts is not decided (a boundary
+    missing between them, or a ray Embree let through a crack). Grazing rays, such
+    contradictions and all other regions go to the full vote of :func:`classify_regions`, so
+    that no graze, and no single ray, decides a region on its own."""
     n_reg = len(regions.face)
     lit = np.zeros(n_reg, bool)
     todo = np.ones(n_reg, bool)
     n_fast = 0
     if neighbours is not None and n_reg:
         f = regions.face
-        cand = ~light.edge_on(scene.face_normals[f], scene.face_centroid[f], scene.face_diameter[f], eps)
-        sr, P = sample_points(scene, regions, verts, arr, ranks=(0, 2), only=cand, jitter=True)
-        D = -light.travel(P)
-        tmax = light.distance(P) - eps
-        tr = tracer.trace(P, D, eps, tmax, ignore=f[sr])
-        blocked = (tr.solid_face >= 0) | tracer.sheet_blocked(P, D, tr, eps, tmax, ignore=f[sr])
-        grazed = np.zeros(len(sr), bool)
-        grazed[tr.graze_ray] = True
-        clear = blocked | (~grazed & ~tr.unresolved)
-        # a region is decided when its rays are all clear and agree
-        nb = np.bincount(sr, weights=blocked, minlength=n_reg)
-        nfree = np.bincount(sr, weights=clear & ~blocked, minlength=n_reg)
-        nray = np.bincount(sr, minlength=n_reg)
-        state = np.where((nray > 0) & (nb == nray), 0, np.where((nray > 0) & (nfree == nray), 1, -1))
         a, b = neighbours
+        cand = ~light.edge_on(scene.face_normals[f], scene.face_centroid[f], scene.face_diameter[f], eps)
+        first = _clear_rays(scene, light, eps, tracer, regions, verts, arr, cand, 0)
+        # confirmed: a neighbour's first ray agrees
+        agree = (first[a] >= 0) & (first[a] == first[b])
+        confirmed = np.zeros(n_reg, bool)
+        confirmed[a[agree]] = confirmed[b[agree]] = True
+        state = np.where(confirmed, first, -1)
+        second = (first >= 0) & ~confirmed
+        if second.any():
+            s2 = _clear_rays(scene, light, eps, tracer, regions, verts, arr, second, 1)
+            state = np.where(second & (s2 == first), first, state)
         clash = (state[a] >= 0) & (state[b] >= 0) & (state[a] != state[b])
         state[a[clash]] = -1
         state[b[clash]] = -1
@@ -216,6 +225,35 @@ def classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr,
         sub = np.flatnonzero(todo)
         lit[sub] = classify_regions(scene, light, eps, tracer, _subset(regions, sub), verts, arr)
     return lit, n_fast
+
+
+def _clear_rays(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr, only, rank):
+    """One shadow ray per region flagged in ``only``, from a jittered inner point off its edge of
+    length rank ``rank``: 0 blocked, 1 free, -1 not clear (grazing, unresolved, or no such
+    region). Blocked counts as clear when a face blocks it outright or through one of its edges;
+    free, when nothing comes within eps of it. Embree reports hits only, so a free ray that
+    starts close to its region's outline, as seen along the ray, is probed for near misses."""
+    f = regions.face
+    sr, P, dist = sample_points(scene, regions, verts, arr, ranks=(rank, rank + 1), only=only,
+                                jitter=True, clearance=True)
+    D = -light.travel(P)
+    tmax = light.distance(P) - eps
+    tr = tracer.trace(P, D, eps, tmax, ignore=f[sr])
+    blocked = (tr.solid_face >= 0) | tracer.sheet_blocked(P, D, tr, eps, tmax, ignore=f[sr])
+    grazed = np.zeros(len(sr), bool)
+    grazed[tr.graze_ray] = True
+    free = ~blocked & ~grazed & ~tr.unresolved
+    # a blocker's silhouette passing within eps of the ray casts a boundary within that distance
+    # of its start, seen along the ray
+    seen = dist * np.abs(U.rowdot(scene.face_normals[f[sr]], D))
+    close = np.flatnonzero(free & (seen < Tolerances(eps).clear_ray))
+    if close.size:
+        pr, _ = tracer.probe(P, D, close, eps, tmax, ignore=f[sr])
+        free[pr] = False
+    out = np.full(len(f), -1, dtype=np.int64)
+    out[sr[blocked]] = 0
+    out[sr[free]] = 1
+    return out
 
 
 def _subset(regions: Regions, idx: np.ndarray) -> Regions:

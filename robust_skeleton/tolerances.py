@@ -73,6 +73,13 @@ class Tolerances:
         return 2.0 * self.eps
 
     @property
+    def clear_ray(self) -> float:
+        """A shadow ray that meets nothing is clear only when its start lies farther than this
+        from its region's outline, seen along the ray; closer, a blocker's silhouette may pass
+        within eps of it, unseen by Embree, which reports hits only (classify)."""
+        return 2.0 * self.eps
+
+    @property
     def march_step(self) -> float:
         """Step past a reported hit when Embree is asked for the next one along a ray."""
         return 0.25 * self.eps

@@ -234,3 +234,58 @@ def test_faces_with_islands_are_built_again_alone(monkeypatch):
     assert np.allclose(lit, lit_full, rtol=0, atol=1e-12)
     assert np.isclose(lit[0], 4 - 1 - 0.3 * 0.2)
     assert res.n_faces == full.n_faces and len(res.vertices) == len(full.vertices)
+
+
+def test_blocker_fan_grid_finds_every_nearby_triangle():
+    """The grids of the blocker fan (one per triangle size class) return exactly the triangles
+    whose boxes come within r of each query point, as a brute-force comparison of all boxes does,
+    for tiny triangles on a huge one and triangles of every size between."""
+    from robust_skeleton.raycast import _TriangleGrid
+
+    rng = np.random.default_rng(7)
+    size = np.r_[np.full(300, 1e-3), np.geomspace(1e-3, 5.0, 60), [40.0]]
+    c = rng.uniform(-2, 2, (len(size), 3))
+    tv = c[:, None, :] + rng.normal(size=(len(size), 3, 3)) * size[:, None, None]
+    ids = np.arange(len(tv))
+    grid = _TriangleGrid(tv, ids, 1e-4)
+    assert len(grid.levels) >= 3
+    P = np.r_[c[:50] + rng.normal(size=(50, 3)) * 2e-3, rng.uniform(-3, 3, (50, 3))]
+    r = 1e-2
+    q, t = grid.near(P, r)
+    lo, hi = tv.min(1), tv.max(1)
+    inside = np.all((P[:, None] >= lo[None] - r) & (P[:, None] <= hi[None] + r), axis=2)
+    qq, tt = np.nonzero(inside)
+    assert len(qq) > 100
+    got = sorted(zip(q.tolist(), t.tolist(), strict=True))
+    assert got == sorted(zip(qq.tolist(), tt.tolist(), strict=True))
+
+
+def test_a_free_ray_near_its_regions_outline_is_probed():
+    """A first-pass ray that Embree sees hit nothing but that passes within eps of a plate's edge
+    (from a sliver under that edge) is not clear: its start lies within eps of its region's
+    outline, seen along the ray, so it is probed and goes to the full vote. A ray from a wide
+    face in the open stays clear and free; one under the plate, blocked."""
+    from robust_skeleton.arrangement import Arrangement
+    from robust_skeleton.classify import _clear_rays
+    from robust_skeleton.skeleton import Segments
+
+    eps = 1e-4
+    w = 0.6 * eps
+    V = np.array([[0, 0, 0], [w, 0, 0], [w, 1, 0], [0, 1, 0],  # sliver, under the plate's edge
+                  [0.5, 0, 0], [1, 0, 0], [1, 1, 0], [0.5, 1, 0],  # in the open
+                  [-1, 0, 0], [-0.5, 0, 0], [-0.5, 1, 0], [-1, 1, 0],  # under the plate
+                  [-2, -1, 1], [-0.2 * eps, -1, 1], [-0.2 * eps, 2, 1], [-2, 2, 1]], float)
+    F = [[0, 1, 2, 3], [4, 5, 6, 7], [8, 9, 10, 11], [12, 13, 14, 15]]
+    sc = Scene.from_polygons(V, F)
+    sun = Sun(DOWN)
+    tracer = Tracer(sc, eps)
+    z = np.zeros(0, dtype=np.int64)
+    regions, verts = _regions_of(sc, sun, Segments(z, np.zeros((0, 3)), np.zeros((0, 3))), eps)
+    only = regions.face < 3
+    state = _clear_rays(sc, sun, eps, tracer, regions, verts, Arrangement(sc, eps), only, 0)
+    by_face = dict(zip(regions.face.tolist(), state.tolist(), strict=True))
+    assert by_face[0] == -1 and by_face[1] == 1 and by_face[2] == 0
+    # Embree alone reports nothing along the sliver's ray
+    P = np.array([[0.5 * w, 0.5, 0.0]])
+    tr = tracer.trace(P, np.array([[0.0, 0.0, 1.0]]), eps, np.inf, ignore=np.array([0]))
+    assert tr.solid_face[0] < 0 and len(tr.graze_ray) == 0
