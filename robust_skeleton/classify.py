@@ -236,10 +236,7 @@ def _clear_rays(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr,
     f = regions.face
     sr, P, dist = sample_points(scene, regions, verts, arr, ranks=(rank, rank + 1), only=only,
                                 jitter=True, clearance=True)
-    D = -light.travel(P)
-    tmax = light.distance(P) - eps
-    tr = tracer.trace(P, D, eps, tmax, ignore=f[sr])
-    blocked = (tr.solid_face >= 0) | tracer.sheet_blocked(P, D, tr, eps, tmax, ignore=f[sr])
+    D, tmax, tr, blocked = _trace_shadow(light, eps, tracer, P, f[sr])
     grazed = np.zeros(len(sr), bool)
     grazed[tr.graze_ray] = True
     free = ~blocked & ~grazed & ~tr.unresolved
@@ -287,10 +284,7 @@ def shadow_rays(light, eps, tracer: Tracer, P, face):
     of a lamp do not block it. Rays that nothing blocks outright may still pass within eps of
     surfaces (grazes, or no hit at all along an edge or in a face's plane): the blocker fan of
     what they meet decides (seed 5.5.4-5.5.7), and they are not certain."""
-    D = -light.travel(P)
-    tmax = light.distance(P) - eps
-    tr = tracer.trace(P, D, eps, tmax, ignore=face)
-    blocked = (tr.solid_face >= 0) | tracer.sheet_blocked(P, D, tr, eps, tmax, ignore=face)
+    D, tmax, tr, blocked = _trace_shadow(light, eps, tracer, P, face)
     certain = ~tr.unresolved
     free = np.flatnonzero(~blocked)
     pr, pt = tracer.probe(P, D, free, eps, tmax, ignore=face)
@@ -301,3 +295,14 @@ def shadow_rays(light, eps, tracer: Tracer, P, face):
         blocked |= tracer.fan_blocked(P, D, er, et, eps, tmax, ignore=face)
         certain[er] = False
     return blocked, certain
+
+
+def _trace_shadow(light, eps, tracer: Tracer, P, face):
+    """Shadow rays from points P on the given faces (a face does not shadow itself): their
+    directions and lengths, Embree's trace, and whether a face blocks each one outright or
+    through one of its edges (:meth:`Tracer.sheet_blocked`)."""
+    D = -light.travel(P)
+    tmax = light.distance(P) - eps
+    tr = tracer.trace(P, D, eps, tmax, ignore=face)
+    blocked = (tr.solid_face >= 0) | tracer.sheet_blocked(P, D, tr, eps, tmax, ignore=face)
+    return D, tmax, tr, blocked
