@@ -153,10 +153,62 @@ class Arrangement:
         ``edge_splits`` = (scene edge, t): splits that the edges must also carry (those that
         neighbouring faces, built before, put on the edges these faces share with them)."""
         sc, eps = self.scene, self.eps
-        c2d = self.c2d
         faces = np.unique(seg_face)
         k = sc.face_sizes[faces]
         bc = sc.face_offsets[np.repeat(faces, k)] + G.ragged_arange(k)  # boundary corners
+        it_face, pt_face, pt_xy, corner_pid, rec_item, rec_t, rec_pid = self._records(
+            seg_face, q0, q1, faces, k, bc)
+        nb = len(bc)
+        onb = rec_item < nb  # records on a boundary item
+        cl_e, cl_vid, split_e, split_t, pid_final = self._edge_vertices(
+            bc, rec_item[onb], rec_t[onb], rec_pid[onb], len(pt_face), edge_splits)
+        # corners are original vertices
+        pid_final[corner_pid] = sc.corner_verts[bc]
+        rest = np.flatnonzero(pid_final < 0)
+        # points of one face closer than eps are one point: the split works at eps resolution
+        # (T-junctions and crossings within eps are snapped), and two ends of segments that meet
+        # at a node, left a fraction of eps apart, would leave a sliver edge that breaks the
+        # planar embedding (a piece of a re-split n-gon then keeps no boundary at all)
+        lab = _merge_close(pt_face[rest], pt_xy[rest], Tolerances(eps).merge_points)
+        ul, first, inv = np.unique(lab, return_index=True, return_inverse=True)
+        n0 = len(sc.vertices)
+        pid_final[rest] = n0 + len(split_t) + inv.ravel()
+        verts = Vertices(n0, split_e, split_t, pt_face[rest[first]], pt_xy[rest[first]])
+        cr = ~onb
+        on_constraints = (it_face[rec_item[cr]], rec_item[cr], rec_t[cr], pid_final[rec_pid[cr]])
+        # memory: what is no longer needed goes before the sub-edges are made (the forest's peak)
+        del pt_face, pt_xy, lab, inv, rest, rec_item, rec_t, rec_pid, onb, cr
+        su, sv, sface = self._constraint_edges(verts, *on_constraints)
+        # ---- sub-edges of face boundaries (with every split of their scene edge)
+        e_b = sc.corner_edge[bc]
+        cl_first = np.searchsorted(cl_e, e_b, side="left")
+        cl_last = np.searchsorted(cl_e, e_b, side="right")
+        cnt = cl_last - cl_first - 1
+        rr = np.repeat(np.arange(len(bc)), cnt)
+        j = cl_first[rr] + G.ragged_arange(cnt)
+        bu, bv = cl_vid[j], cl_vid[j + 1]
+        bface = sc.corner_face[bc][rr]
+        gface = np.concatenate([bface, sface])
+        gu = np.concatenate([bu, su])
+        gv = np.concatenate([bv, sv])
+        gcon = np.r_[np.zeros(len(bu), bool), np.ones(len(su), bool)]
+        # unique undirected edges per face (boundary copies win)
+        lo_, hi_ = np.minimum(gu, gv), np.maximum(gu, gv)
+        keyg = np.stack([gface, lo_, hi_], axis=1)
+        order = np.lexsort((gcon, hi_, lo_, gface))
+        keyg = keyg[order]
+        firstg = np.r_[True, np.any(keyg[1:] != keyg[:-1], axis=1)]
+        sel = order[firstg]
+        graph = Graph(gface[sel], lo_[sel], hi_[sel], gcon[sel])
+        return graph, verts
+
+    def _records(self, seg_face, q0, q1, faces, k, bc):
+        """The points of the arrangement (constraint ends, the faces' corners, crossings) and
+        where they lie on the items (boundary items first, then constraints): (item face, point
+        face, point xy, point id of each boundary item's start corner, record item, parameter
+        along it, point id)."""
+        sc, eps = self.scene, self.eps
+        c2d = self.c2d
         nb, nc = len(bc), len(seg_face)
         it_face = np.concatenate([sc.corner_face[bc], seg_face])
         it_p0 = np.concatenate([c2d[bc], q0])
@@ -175,6 +227,7 @@ class Arrangement:
             it_p0, it_p1, lo[it_face] - eps, h[it_face], np.full(len(it_face), eps)
         )
         key = G.pack_keys(it_face[s], ix, iy, bounds=(sc.n_faces, 1 << 20, 1 << 20))
+        del ix, iy, lo, hi
         # ---- points: constraint end points, face corners, crossings
         n_pts0 = 2 * nc
         pt_face = [seg_face, seg_face]
@@ -235,6 +288,7 @@ class Arrangement:
                 rec_item.append(items_S[ok])
                 rec_t.append(ttc[ok])
                 rec_pid.append(T_pid[ok])
+        del s, key
         # own end points of constraints
         ci = nb + np.arange(nc)
         rec_item += [ci, ci]
@@ -250,12 +304,18 @@ class Arrangement:
         rec_item = np.concatenate(rec_item + [bi])
         rec_t = np.concatenate(rec_t + [bt])
         rec_pid = np.concatenate(rec_pid + [bp])
-        # ---- boundary splits: global per scene edge, shared by every face using that edge
-        onb = is_b[rec_item]
-        bcorner = bc[rec_item[onb]]
+        return it_face, pt_face, pt_xy, corner_pid, rec_item, rec_t, rec_pid
+
+    def _edge_vertices(self, bc, r_item, r_t, r_pid, n_pts, edge_splits):
+        """Boundary splits, global per scene edge and shared by every face using that edge, from
+        the records on boundary items: the clusters of each edge (edge, output vertex id, sorted
+        along the edges), the split vertices (edge, t), and the output id of every point on a
+        boundary (-1 for the others)."""
+        sc, eps = self.scene, self.eps
+        bcorner = bc[r_item]
         eid = sc.corner_edge[bcorner]
         fwd = sc.corner_edge_forward[bcorner]
-        te = np.where(fwd, rec_t[onb], 1 - rec_t[onb])
+        te = np.where(fwd, r_t, 1 - r_t)
         used_e = np.unique(sc.corner_edge[bc])
         fix_e, fix_t = edge_splits if edge_splits is not None else (used_e[:0], np.zeros(0))
         all_e = np.concatenate([eid, used_e, used_e, fix_e])
@@ -295,70 +355,33 @@ class Arrangement:
         cl_vid = np.where(
             has0, sc.edges[cl_e, 0], np.where(has1, sc.edges[cl_e, 1], n0 + split_ids)
         )
-        vtab_split_e = cl_e[is_split]
-        vtab_split_t = cl_t[is_split]
-        n_split = int(is_split.sum())
-        # point final ids
+        # point final ids: a point on several boundary edges takes the smallest id
         pid_final = np.full(n_pts, -1, dtype=np.int64)
-        rec_cl = cl[inv_o[: len(eid)]]
-        bp = rec_pid[onb]
-        cand = cl_vid[rec_cl]
-        # a point on several boundary edges takes the smallest id
+        cand = cl_vid[cl[inv_o[: len(eid)]]]
         tmp = np.full(n_pts, np.iinfo(np.int64).max)
-        np.minimum.at(tmp, bp, cand)
+        np.minimum.at(tmp, r_pid, cand)
         hasb = tmp != np.iinfo(np.int64).max
         pid_final[hasb] = tmp[hasb]
-        # corners are original vertices
-        pid_final[corner_pid] = sc.corner_verts[bc]
-        rest = np.flatnonzero(pid_final < 0)
-        # points of one face closer than eps are one point: the split works at eps resolution
-        # (T-junctions and crossings within eps are snapped), and two ends of segments that meet
-        # at a node, left a fraction of eps apart, would leave a sliver edge that breaks the
-        # planar embedding (a piece of a re-split n-gon then keeps no boundary at all)
-        lab = _merge_close(pt_face[rest], pt_xy[rest], Tolerances(eps).merge_points)
-        ul, first, inv = np.unique(lab, return_index=True, return_inverse=True)
-        pid_final[rest] = n0 + n_split + inv.ravel()
-        inner_face = pt_face[rest[first]]
-        inner_xy = pt_xy[rest[first]]
-        verts = Vertices(n0, vtab_split_e, vtab_split_t, inner_face, inner_xy)
-        # ---- sub-edges of constraints
-        cr = ~onb
-        ci_, ct_, cp_ = rec_item[cr], rec_t[cr], pid_final[rec_pid[cr]]
-        o2 = np.lexsort((ct_, ci_))
-        ci_, ct_, cp_ = ci_[o2], ct_[o2], cp_[o2]
+        return cl_e, cl_vid, cl_e[is_split], cl_t[is_split], pid_final
+
+    def _constraint_edges(self, verts: Vertices, c_face, c_item, c_t, c_pid):
+        """Sub-edges (u, v, face) of the constraints, from the records on them (face, item,
+        parameter, output point id): consecutive points along each item, inside the face and not
+        along its boundary."""
+        sc = self.scene
+        o2 = np.lexsort((c_t, c_item))
+        ci_, cp_, cf_ = c_item[o2], c_pid[o2], c_face[o2]
         same = ci_[1:] == ci_[:-1]
         su, sv = cp_[:-1][same], cp_[1:][same]
-        sface = it_face[ci_[:-1][same]]
+        sface = cf_[:-1][same]
+        del o2, ci_, cp_, cf_, same
         xa = pt_xy_of(verts, sc, sface, su, self.c2d)
         xb = pt_xy_of(verts, sc, sface, sv, self.c2d)
         good = su != sv
         inside, _ = _point_in_polygon(sc, sface, 0.5 * (xa + xb), self.c2d)
         # keep pieces inside the face, except those running along its boundary (already there)
-        good &= inside & ~_along_boundary(sc, sface, xa, xb, self.c2d, eps)
-        su, sv, sface = su[good], sv[good], sface[good]
-        # ---- sub-edges of face boundaries (with every split of their scene edge)
-        bcs = bc
-        e_b = sc.corner_edge[bcs]
-        cl_first = np.searchsorted(cl_e, e_b, side="left")
-        cl_last = np.searchsorted(cl_e, e_b, side="right")
-        cnt = cl_last - cl_first - 1
-        rr = np.repeat(np.arange(len(bcs)), cnt)
-        j = cl_first[rr] + G.ragged_arange(cnt)
-        bu, bv = cl_vid[j], cl_vid[j + 1]
-        bface = sc.corner_face[bcs][rr]
-        gface = np.concatenate([bface, sface])
-        gu = np.concatenate([bu, su])
-        gv = np.concatenate([bv, sv])
-        gcon = np.r_[np.zeros(len(bu), bool), np.ones(len(su), bool)]
-        # unique undirected edges per face (boundary copies win)
-        lo_, hi_ = np.minimum(gu, gv), np.maximum(gu, gv)
-        keyg = np.stack([gface, lo_, hi_], axis=1)
-        order = np.lexsort((gcon, hi_, lo_, gface))
-        keyg = keyg[order]
-        firstg = np.r_[True, np.any(keyg[1:] != keyg[:-1], axis=1)]
-        sel = order[firstg]
-        graph = Graph(gface[sel], lo_[sel], hi_[sel], gcon[sel])
-        return graph, verts
+        good &= inside & ~_along_boundary(sc, sface, xa, xb, self.c2d, self.eps)
+        return su[good], sv[good], sface[good]
 
     def _on_boundary(self, faces, k, pid, face, xy, a, b):
         """(boundary item, parameter, point id) for the points within eps of a boundary item of
@@ -384,11 +407,42 @@ class Arrangement:
         return item[ok], t[ok], pid[rep[ok]]
 
     # -------------------------------------------------------------- cycles
-    def cycles(self, graph: Graph, verts: Vertices) -> Cycles:
-        """Remove dangling edges, then trace the face cycles of the graph."""
+    def cycles(self, graph: Graph, verts: Vertices, max_edges: int = 400_000) -> Cycles:
+        """Remove dangling edges, then trace the face cycles of the graph. Faces are independent:
+        they are traced in chunks of about ``max_edges`` edges, to bound memory, and the cycles
+        come out in the order one pass over all of them gives (by leading half-edge)."""
+        o = np.argsort(graph.face, kind="stable")
+        counts = np.bincount(graph.face, minlength=self.scene.n_faces)
+        counts = counts[counts > 0]
+        starts = np.r_[0, np.cumsum(counts)]
+        parts = [self._cycles_chunk(graph, verts, o[starts[sl.start]:starts[sl.stop]])
+                 for sl in G.weight_chunks(counts, max_edges)]
+        if len(parts) == 1:
+            return parts[0][0]
+        if not parts:
+            return self._cycles_chunk(graph, verts, o)[0]
+        # cycles in the order of their leaders (first all that hold a half-edge u -> v, by edge
+        # index), as a single pass would list them
+        lead = np.concatenate([p[1] for p in parts])
+        n_he = np.array([len(p[0].he_u) for p in parts])
+        cs = np.concatenate([p[0].cyc_start + off for p, off in zip(parts, np.r_[0, np.cumsum(n_he)[:-1]],
+                                                                      strict=True)])
+        cyc_len = np.diff(np.r_[cs, n_he.sum()])
+        order = np.argsort(lead, kind="stable")
+        L = cyc_len[order]
+        he = cs[order].repeat(L) + G.ragged_arange(L)
+        cat = [np.concatenate([getattr(p[0], k) for p in parts]) for k in
+               ("he_face", "he_u", "he_v", "he_edge", "cyc_face", "cyc_area")]
+        start = G.offsets_from_sizes(L)[:-1]
+        return Cycles(cat[0][he], cat[1][he], cat[2][he], cat[3][he],
+                      np.repeat(np.arange(len(L)), L), cat[4][order], cat[5][order], start)
+
+    def _cycles_chunk(self, graph: Graph, verts: Vertices, sel: np.ndarray):
+        """Cycles of the graph's edges ``sel`` (whole faces, in index order within each face),
+        and the sort key of each cycle's leading half-edge: (direction, edge index)."""
         sc = self.scene
-        f, u, v, con = graph.face, graph.u, graph.v, graph.constraint
-        eidx = np.arange(len(f))
+        f, u, v, con = graph.face[sel], graph.u[sel], graph.v[sel], graph.constraint[sel]
+        eidx = sel
         NV = np.int64(verts.n + 1)
         for _ in range(Tolerances.prune_rounds + 1):
             ku = f * NV + u
@@ -453,7 +507,9 @@ class Arrangement:
         cyc_id = np.cumsum(np.r_[True, lab[1:] != lab[:-1]]) - 1
         cr = U.cross2(xy_u, xy_v)
         area = 0.5 * np.bincount(cyc_id, weights=cr)
-        return Cycles(hf, hu, hv, he, cyc_id, hf[cstart], area, cstart)
+        lead = lab[cstart]
+        lead_key = np.where(lead < m, 0, len(graph.face)) + he[cstart]
+        return Cycles(hf, hu, hv, he, cyc_id, hf[cstart], area, cstart), lead_key
 
 
 def pt_xy_of(verts: Vertices, sc: Scene, face: np.ndarray, vid: np.ndarray, c2d) -> np.ndarray:

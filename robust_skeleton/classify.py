@@ -51,32 +51,37 @@ def sample_points(scene, regions: Regions, verts, arr, ranks=(0, 3), fracs=(0.5,
     m = xy[pick] + along[:, None] * e[pick]
     nin = np.stack([-e[pick, 1], e[pick, 0]], axis=1) / np.maximum(L[pick], 1e-300)[:, None]
     nin *= sgn[sr, None]
-    # nearest crossing of the inward ray with the region's other edges
+    # nearest crossing of the inward ray with the region's other edges, and the distance to the
+    # outline (in chunks of picks: every pick meets every edge of its region)
     cnt = n[sr]
-    s_rep = np.repeat(np.arange(len(pick)), cnt)
-    ed = regions.offsets[sr].repeat(cnt) + G.ragged_arange(cnt)
-    a = xy[ed]
-    b = xy[nxt[ed]]
-    mm = m[s_rep]
-    dd = nin[s_rep]
-    ab = b - a
-    den = U.cross2(dd, ab)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = U.cross2(a - mm, ab) / den
-        u = U.cross2(a - mm, dd) / den
-    hit = (ed != pick[s_rep]) & (np.abs(den) > 1e-300) & (t > 0) & (u >= 0) & (u <= 1)
     tmin = np.full(len(pick), np.inf)
-    np.minimum.at(tmin, s_rep[hit], t[hit])
-    tmin = np.where(np.isfinite(tmin), tmin, L[pick])
+    dmin = np.full(len(pick), np.inf) if clearance else None
+    for sl in G.weight_chunks(cnt):
+        c = cnt[sl]
+        s_rep = np.repeat(np.arange(sl.start, sl.stop), c)
+        ed = regions.offsets[sr[sl]].repeat(c) + G.ragged_arange(c)
+        a = xy[ed]
+        b = xy[nxt[ed]]
+        mm = m[s_rep]
+        dd = nin[s_rep]
+        ab = b - a
+        den = U.cross2(dd, ab)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = U.cross2(a - mm, ab) / den
+            u = U.cross2(a - mm, dd) / den
+        hit = (ed != pick[s_rep]) & (np.abs(den) > 1e-300) & (t > 0) & (u >= 0) & (u <= 1)
+        np.minimum.at(tmin, s_rep[hit], t[hit])
+        tmin[sl] = np.where(np.isfinite(tmin[sl]), tmin[sl], L[pick[sl]])
+        if clearance:  # the chunk's picks are complete: their points are known
+            p_sl = m[sl] + nin[sl] * (frac[sl] * tmin[sl])[:, None]
+            d, _ = G.point_segment_distance(p_sl[s_rep - sl.start], a, b)
+            np.minimum.at(dmin, s_rep, d)
     pts = m + nin * (frac * tmin)[:, None]
     f = regions.face[sr]
     o3, ax, ay = scene.face_frame
     P3 = o3[f] + ax[f] * pts[:, :1] + ay[f] * pts[:, 1:]
     if not clearance:
         return sr, P3
-    d, _ = G.point_segment_distance(pts[s_rep], a, b)
-    dmin = np.full(len(pick), np.inf)
-    np.minimum.at(dmin, s_rep, d)
     return sr, P3, dmin
 
 
@@ -97,59 +102,26 @@ def region_neighbours(
     mult = np.bincount(cw_all[okc], minlength=len(pos))
     smooth = (mult == 2) & (pos == 1) & (neg == 1)
     # a segment lying along a face edge: a boundary there, which no region edge shows
-    if len(segs.face):
-        k = scene.face_sizes[segs.face]
-        rs = np.repeat(np.arange(len(segs.face)), k)
-        c = scene.face_offsets[segs.face][rs] + G.ragged_arange(k)
+    k = scene.face_sizes[segs.face]
+    for sl in G.weight_chunks(k):  # every segment against every edge of its face
+        rs = np.repeat(np.arange(sl.start, sl.stop), k[sl])
+        c = scene.face_offsets[segs.face][rs] + G.ragged_arange(k[sl])
         a, b = V[scene.corner_verts[c]], V[scene.corner_verts[scene.corner_next[c]]]
         d0, _ = G.point_segment_distance(segs.p0[rs], a, b)
         d1, _ = G.point_segment_distance(segs.p1[rs], a, b)
         along = np.maximum(d0, d1) <= Tolerances(eps).merge_points
         smooth[cw_all[c[along & okc[c]]]] = False
-    n_reg = len(regions.face)
-    # region edges (u -> v) in face f lying on one of f's edges: (scene edge, t_u, t_v)
+    # region edges lying on a smooth welded edge (in chunks of regions: every region edge is
+    # looked at, the few on such edges are kept)
+    fe_s = np.sort(scene.corner_face * np.int64(len(E)) + scene.corner_edge)  # < 2^62: int32 meshes
     n = np.diff(regions.offsets)
-    rid = np.repeat(np.arange(n_reg), n)
-    u = regions.vids
-    v = regions.vids[G.next_in_rows(regions.offsets)]
-    f = regions.face[rid]
-    # each end: an original vertex, a split vertex on a scene edge (with its parameter), or an
-    # interior point (never on a face edge)
-    n0, ns = verts.n_orig, len(verts.split_t)
-    orig_u, orig_v = u < n0, v < n0
-    spl_u, spl_v = (u >= n0) & (u < n0 + ns), (v >= n0) & (v < n0 + ns)
-    si_u, si_v = np.clip(u - n0, 0, max(ns - 1, 0)), np.clip(v - n0, 0, max(ns - 1, 0))
-    eu = np.where(spl_u, verts.split_edge[si_u], -1) if ns else np.full(len(u), -1)
-    ev = np.where(spl_v, verts.split_edge[si_v], -1) if ns else np.full(len(u), -1)
-    # two original vertices: the scene edge between them, if there is one
-    both_o = orig_u & orig_v
-    e = np.where(both_o, scene.edge_between(np.where(both_o, u, 0), np.where(both_o, v, 0)),
-                 np.where(spl_u, eu, ev))
-    ok = (orig_u | spl_u) & (orig_v | spl_v) & (e >= 0) & (~(spl_u & spl_v) | (eu == ev))
-    e = np.maximum(e, 0)
-
-    def t_of(x, spl, si):
-        # parameter of an end along edge e, -1 for an original vertex that is not one of its ends
-        t_split = verts.split_t[si] if ns else np.zeros(len(x))
-        return np.where(spl, t_split, np.where(x == E[e, 0], 0.0, np.where(x == E[e, 1], 1.0, -1.0)))
-
-    tu, tv = t_of(u, spl_u, si_u), t_of(v, spl_v, si_v)
-    ok &= (tu >= 0) & (tv >= 0)
-    # the edge must be one of the face's own edges
-    nc = len(scene.corner_face)
-    keys = G.pack_keys(np.r_[scene.corner_face, f], np.r_[scene.corner_edge, e],
-                       bounds=(scene.n_faces, len(E)))
-    fe_s = np.sort(keys[:nc])
-    q = keys[nc:]
-    jj = np.clip(np.searchsorted(fe_s, q), 0, len(fe_s) - 1)
-    ok &= fe_s[jj] == q
-    w = scene.welded_edge[e]
-    ok &= (w >= 0) & smooth[np.maximum(w, 0)]
-    idx = np.flatnonzero(ok)
-    w, f, r = w[idx], f[idx], rid[idx]
-    e = e[idx]
+    parts = [_on_smooth_edges(scene, regions, verts, smooth, fe_s, sl) for sl in G.weight_chunks(n)]
+    if not parts:
+        z = np.zeros(0, np.int64)
+        return z, z
+    w, f, r, e, tu, tv = (np.concatenate(c) for c in zip(*parts, strict=True))
     flip = scene.weld[E[e, 0]] > scene.weld[E[e, 1]]
-    tu, tv = np.where(flip, 1 - tu[idx], tu[idx]), np.where(flip, 1 - tv[idx], tv[idx])
+    tu, tv = np.where(flip, 1 - tu, tu), np.where(flip, 1 - tv, tv)
     lo, hi = np.minimum(tu, tv), np.maximum(tu, tv)
     L = np.linalg.norm(V[E[e, 1]] - V[E[e, 0]], axis=1)
     margin = Tolerances(eps).merge_points / np.maximum(L, 1e-300)
@@ -181,6 +153,49 @@ def region_neighbours(
     good = has & (j >= 0) & (np.floor(key_s[jc] / 2.0) == pg) & (key_s[jc] - 2.0 * pg < mid - margin) \
         & (hi_s[jc] > mid + margin)
     return G.unique_pairs(np.minimum(r[good], r_s[jc[good]]), np.maximum(r[good], r_s[jc[good]]))
+
+
+def _on_smooth_edges(scene, regions: Regions, verts, smooth: np.ndarray, fe_s: np.ndarray, sl: slice):
+    """The edges (u -> v) of regions ``sl`` that lie on one of their face's edges whose welded
+    edge is ``smooth``: (welded edge, face, region, scene edge, t_u, t_v along the scene edge).
+    ``fe_s``: the sorted keys face * n_edges + edge of the scene's corners."""
+    E = scene.edges
+    lo_c, hi_c = regions.offsets[sl.start], regions.offsets[sl.stop]
+    n = np.diff(regions.offsets[sl.start:sl.stop + 1])
+    rid = np.repeat(np.arange(sl.start, sl.stop), n)
+    u = regions.vids[lo_c:hi_c]
+    v = regions.vids[lo_c + G.next_in_rows(regions.offsets[sl.start:sl.stop + 1] - lo_c)]
+    f = regions.face[rid]
+    # each end: an original vertex, a split vertex on a scene edge (with its parameter), or an
+    # interior point (never on a face edge)
+    n0, ns = verts.n_orig, len(verts.split_t)
+    orig_u, orig_v = u < n0, v < n0
+    spl_u, spl_v = (u >= n0) & (u < n0 + ns), (v >= n0) & (v < n0 + ns)
+    si_u, si_v = np.clip(u - n0, 0, max(ns - 1, 0)), np.clip(v - n0, 0, max(ns - 1, 0))
+    eu = np.where(spl_u, verts.split_edge[si_u], -1) if ns else np.full(len(u), -1)
+    ev = np.where(spl_v, verts.split_edge[si_v], -1) if ns else np.full(len(u), -1)
+    # two original vertices: the scene edge between them, if there is one
+    both_o = orig_u & orig_v
+    e = np.where(both_o, scene.edge_between(np.where(both_o, u, 0), np.where(both_o, v, 0)),
+                 np.where(spl_u, eu, ev))
+    ok = (orig_u | spl_u) & (orig_v | spl_v) & (e >= 0) & (~(spl_u & spl_v) | (eu == ev))
+    e = np.maximum(e, 0)
+
+    def t_of(x, spl, si):
+        # parameter of an end along edge e, -1 for an original vertex that is not one of its ends
+        t_split = verts.split_t[si] if ns else np.zeros(len(x))
+        return np.where(spl, t_split, np.where(x == E[e, 0], 0.0, np.where(x == E[e, 1], 1.0, -1.0)))
+
+    tu, tv = t_of(u, spl_u, si_u), t_of(v, spl_v, si_v)
+    ok &= (tu >= 0) & (tv >= 0)
+    # the edge must be one of the face's own edges
+    q = f * np.int64(len(E)) + e
+    jj = np.clip(np.searchsorted(fe_s, q), 0, max(len(fe_s) - 1, 0))
+    ok &= fe_s[jj] == q
+    w = scene.welded_edge[e]
+    ok &= (w >= 0) & smooth[np.maximum(w, 0)]
+    idx = np.flatnonzero(ok)
+    return w[idx], f[idx], rid[idx], e[idx], tu[idx], tv[idx]
 
 
 def classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr,
@@ -221,9 +236,11 @@ def classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr,
         lit[take] = state[take] == 1
         todo &= ~take
         n_fast = int(take.sum())
-    if todo.any():
-        sub = np.flatnonzero(todo)
-        lit[sub] = classify_regions(scene, light, eps, tracer, _subset(regions, sub), verts, arr)
+    # the full vote, in chunks of regions (its memory grows with the rays of a chunk; every
+    # region's vote is its own)
+    sub = np.flatnonzero(todo)
+    for sl in G.weight_chunks(np.diff(regions.offsets)[sub], 200_000):
+        lit[sub[sl]] = classify_regions(scene, light, eps, tracer, _subset(regions, sub[sl]), verts, arr)
     return lit, n_fast
 
 

@@ -57,15 +57,16 @@ class _TriangleGrid:
             ok = cells[j] == key
             q, j = q[ok], j[ok]
             c = start[j + 1] - start[j]
-            q = np.repeat(q, c)
-            e = np.repeat(start[j], c) + G.ragged_arange(c)
-            # box test one axis at a time, keeping only the survivors
-            for ax in range(3):
-                p = P[q, ax]
-                m = (p >= elo[e, ax] - r) & (p <= ehi[e, ax] + r)
-                q, e = q[m], e[m]
-            qs.append(q)
-            ts.append(tri[e])
+            for sl in G.weight_chunks(c, 2_000_000):  # bounds memory where cells are crowded
+                qc = np.repeat(q[sl], c[sl])
+                e = np.repeat(start[j[sl]], c[sl]) + G.ragged_arange(c[sl])
+                # box test one axis at a time, keeping only the survivors
+                for ax in range(3):
+                    p = P[qc, ax]
+                    m = (p >= elo[e, ax] - r) & (p <= ehi[e, ax] + r)
+                    qc, e = qc[m], e[m]
+                qs.append(qc)
+                ts.append(tri[e])
         return G.unique_pairs(np.concatenate(qs), np.concatenate(ts))
 
 

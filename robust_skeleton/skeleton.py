@@ -246,115 +246,18 @@ def build_skeleton(
     scene: Scene, light, eps: float, tracer: Tracer, iel: IElements, timer, sides=None
 ) -> tuple[Skeleton, Segments]:
     """Silhouettes, nodes, arcs, blockers and the resulting boundary segments."""
-    V = scene.vertices
     E = scene.edges
     with timer("silhouettes"):
         sil, occ = silhouette_edges(scene, light, eps, sides)
-    ns = len(sil)
     with timer("nodes"):
-        # every distinct geometric edge, plus the i-edges, may cross a silhouette edge
-        we = scene.welded_edge
-        first = np.unique(we[we >= 0], return_index=True)[1]
-        reps_all = np.flatnonzero(we >= 0)[first]
-        gp0 = np.concatenate([V[E[reps_all, 0]], iel.edge_p0])
-        gp1 = np.concatenate([V[E[reps_all, 1]], iel.edge_p1])
-        gid = np.concatenate([reps_all, -1 - np.arange(len(iel.edge_p0))])
-        ce, ct, co, n_pairs = _crossings(scene, light, sil, gp0, gp1, gid, eps)
-        # i-vertices on silhouette edges
-        pos_of_edge = np.full(len(E), -1, dtype=np.int64)
-        pos_of_edge[sil] = np.arange(ns)
-        # an i-vertex on any copy of a welded edge counts for its representative
-        rep_of = np.full(int(we.max()) + 2 if we.size else 1, -1, dtype=np.int64)
-        rep_of[we[sil]] = sil
-        iv_rep = np.where(we[iel.vert_edge] >= 0, rep_of[we[iel.vert_edge]], -1)
-        iv_pos = np.where(iv_rep >= 0, pos_of_edge[np.maximum(iv_rep, 0)], -1)
-        okv = iv_pos >= 0
-        # parameters are along the original edge; flip when its copy runs the other way
-        same = scene.weld[E[iel.vert_edge, 0]] == scene.weld[E[np.maximum(iv_rep, 0), 0]]
-        iv_t = np.where(same, iel.vert_t, 1 - iel.vert_t)
-        kinds = np.concatenate(
-            [
-                np.full(ns, NODE_VERTEX),
-                np.full(ns, NODE_VERTEX),
-                np.full(len(ce), NODE_EE),
-                np.full(int(okv.sum()), NODE_IVERTEX),
-            ]
-        )
-        n_edge = np.concatenate([np.arange(ns), np.arange(ns), ce, iv_pos[okv]])
-        n_t = np.concatenate([np.zeros(ns), np.ones(ns), ct, np.clip(iv_t[okv], 0, 1)])
-        n_other = np.concatenate(
-            [E[sil, 0], E[sil, 1], gid[co], iel.vert_face[okv]]
-        )
-        n_cand = len(n_t)
-        # merge nodes closer than eps along their edge (seed 5.3.4)
-        lens = np.linalg.norm(V[E[sil, 1]] - V[E[sil, 0]], axis=1)
-        o = np.lexsort((kinds, n_t, n_edge))
-        n_edge, n_t, kinds, n_other = n_edge[o], n_t[o], kinds[o], n_other[o]
-        brk = np.r_[True, (n_edge[1:] != n_edge[:-1]) | ((n_t[1:] - n_t[:-1]) * lens[n_edge[1:]] > eps)]
-        brk = brk[: len(n_t)]  # no candidates at all (nothing is a silhouette): no nodes
-        cl = np.cumsum(brk) - 1
-        ncl = int(cl[-1]) + 1 if cl.size else 0
-        # representative: highest-priority kind (vertex first), its parameter
-        pri = np.lexsort((kinds, cl))
-        firsts = pri[np.r_[True, cl[pri][1:] != cl[pri][:-1]][: len(pri)]]
-        node_edge = n_edge[firsts]
-        node_t = n_t[firsts]
-        node_kind = kinds[firsts]
-        node_other = n_other[firsts]
-        node_ngen = np.bincount(cl, minlength=ncl) + 2
-        ea, eb = V[E[sil[node_edge], 0]], V[E[sil[node_edge], 1]]
-        node_point = ea + (eb - ea) * node_t[:, None]
+        nodes, (ce, ct, c_other), n_cand, n_pairs = _nodes(scene, light, eps, iel, sil)
+    node_edge, node_t, node_point, node_kind, node_other, node_ngen = nodes
     with timer("arcs"):
-        # arcs: consecutive nodes along each silhouette edge
-        same_e = node_edge[1:] == node_edge[:-1]
-        a0 = np.flatnonzero(same_e)
-        arc_nodes = np.stack([a0, a0 + 1], axis=1)
-        arc_edge = node_edge[a0]
-        t0, t1 = node_t[a0], node_t[a0 + 1]
-        A = V[E[sil[arc_edge], 0]]
-        B = V[E[sil[arc_edge], 1]]
-        M = A + (B - A) * (0.5 * (t0 + t1))[:, None]
-        # the arc's middle line, moved eps/2 to the free side of the silhouette edge
-        O = _free_offset(light, M, B - A, occ[arc_edge], Tolerances(eps).free_offset)
-        back = tracer.trace(O, -light.travel(O), 0.0, light.distance(O) - eps)
-        lit = back.solid_face < 0
-        fwd_idx = np.flatnonzero(lit)
-        Of = O[fwd_idx]
-        fw = tracer.trace(Of, light.travel(Of), 0.0, np.inf)
-        end_b = np.full(len(a0), -1, dtype=np.int64)
-        end_b[fwd_idx] = fw.solid_face
-        # receivers of each lit arc: its end blocker and every face grazed before it, with every
-        # other face met at the same point (coincident and overlapping faces)
-        hit = np.flatnonzero(fw.solid_face >= 0)
-        ev_r = np.concatenate([hit, fw.graze_ray])
-        ev_t = np.concatenate([fw.solid_t[hit], fw.graze_t])
-        ei, ef = tracer.faces_at(Of, light.travel(Of), ev_r, ev_t)
-        rec_arc = [fwd_idx[hit], fwd_idx[fw.graze_ray], fwd_idx[ev_r[ei]]]
-        rec_face = [fw.solid_face[hit], fw.graze_face, ef]
-        nsol = len(rec_arc[0])
-        rec_arc = np.concatenate(rec_arc)
-        rec_face = np.concatenate(rec_face)
-        # one segment per (arc, face); the middle ray's end blocker first
-        key = rec_arc * (scene.n_faces + 1) + rec_face
-        _, first = np.unique(key, return_index=True)
-        first = np.sort(first)
-        rec_arc, rec_face = rec_arc[first], rec_face[first]
-        nsol = int((first < nsol).sum())
-        P0 = A[rec_arc] + (B - A)[rec_arc] * t0[rec_arc, None]
-        P1 = A[rec_arc] + (B - A)[rec_arc] * t1[rec_arc, None]
-        X0, ok0 = _project_to_face(scene, light, P0, rec_face)
-        X1, ok1 = _project_to_face(scene, light, P1, rec_face)
-        ok = ok0 & ok1 & (np.linalg.norm(X1 - X0, axis=1) > Tolerances(eps).min_segment)
-        seg = Segments(rec_face[ok], X0[ok], X1[ok])
-        seg = _spill_to_neighbours(scene, light, eps, seg, P0[ok], P1[ok])
-        ep = np.full((len(a0), 2, 3), np.nan)
-        okk = ok[:nsol]
-        ep[rec_arc[:nsol][okk], 0] = X0[:nsol][okk]
-        ep[rec_arc[:nsol][okk], 1] = X1[:nsol][okk]
+        arc_edge, arc_nodes, t0, t1, back_face, end_b, ep, seg = _arcs(
+            scene, light, eps, tracer, sil, occ, node_edge, node_t)
     # faces seen edge-on: their boundaries are the light rays through the points where
     # silhouette edges cross their planes (the light + E + E candidates with one of their edges)
-    eo = _edge_on_segments(scene, light, eps, iel, sil, ce, ct, gid[co],
-                           (arc_edge, t0, t1, back.solid_face < 0))
+    eo = _edge_on_segments(scene, light, eps, iel, sil, ce, ct, c_other, (arc_edge, t0, t1, back_face < 0))
     # i-edges always block: they are boundaries on both of their faces (seed 6.2.2)
     segs = Segments(
         np.concatenate([seg.face, eo.face, iel.edge_faces[:, 0], iel.edge_faces[:, 1]]),
@@ -368,10 +271,132 @@ def build_skeleton(
     segs = Segments(segs.face[first], segs.p0[first], segs.p1[first])
     sk = Skeleton(
         E[sil], sil, node_edge, node_t, node_point, node_kind, node_other, node_ngen, occ,
-        arc_edge, arc_nodes, back.solid_face, end_b, ep,
+        arc_edge, arc_nodes, back_face, end_b, ep,
         n_candidate_nodes=int(n_cand), n_crossing_pairs=int(n_pairs),
     )
     return sk, segs
+
+
+def _nodes(scene: Scene, light, eps: float, iel: IElements, sil: np.ndarray):
+    """Skeleton nodes along the silhouette edges (seed 5.3): their end points, crossings with
+    every other edge and i-edge seen from the light, and i-vertices, merged within eps along
+    their edge. Returns the node arrays (edge, t, point, kind, other, generators, sorted along
+    the edges), the crossings (silhouette edge, t, other edge id) and the counts of candidates
+    and crossing pairs."""
+    V = scene.vertices
+    E = scene.edges
+    ns = len(sil)
+    # every distinct geometric edge, plus the i-edges, may cross a silhouette edge
+    we = scene.welded_edge
+    first = np.unique(we[we >= 0], return_index=True)[1]
+    reps_all = np.flatnonzero(we >= 0)[first]
+    gp0 = np.concatenate([V[E[reps_all, 0]], iel.edge_p0])
+    gp1 = np.concatenate([V[E[reps_all, 1]], iel.edge_p1])
+    gid = np.concatenate([reps_all, -1 - np.arange(len(iel.edge_p0))])
+    ce, ct, co, n_pairs = _crossings(scene, light, sil, gp0, gp1, gid, eps)
+    # i-vertices on silhouette edges
+    pos_of_edge = np.full(len(E), -1, dtype=np.int64)
+    pos_of_edge[sil] = np.arange(ns)
+    # an i-vertex on any copy of a welded edge counts for its representative
+    rep_of = np.full(int(we.max()) + 2 if we.size else 1, -1, dtype=np.int64)
+    rep_of[we[sil]] = sil
+    iv_rep = np.where(we[iel.vert_edge] >= 0, rep_of[we[iel.vert_edge]], -1)
+    iv_pos = np.where(iv_rep >= 0, pos_of_edge[np.maximum(iv_rep, 0)], -1)
+    okv = iv_pos >= 0
+    # parameters are along the original edge; flip when its copy runs the other way
+    same = scene.weld[E[iel.vert_edge, 0]] == scene.weld[E[np.maximum(iv_rep, 0), 0]]
+    iv_t = np.where(same, iel.vert_t, 1 - iel.vert_t)
+    kinds = np.concatenate(
+        [
+            np.full(ns, NODE_VERTEX),
+            np.full(ns, NODE_VERTEX),
+            np.full(len(ce), NODE_EE),
+            np.full(int(okv.sum()), NODE_IVERTEX),
+        ]
+    )
+    n_edge = np.concatenate([np.arange(ns), np.arange(ns), ce, iv_pos[okv]])
+    n_t = np.concatenate([np.zeros(ns), np.ones(ns), ct, np.clip(iv_t[okv], 0, 1)])
+    n_other = np.concatenate(
+        [E[sil, 0], E[sil, 1], gid[co], iel.vert_face[okv]]
+    )
+    n_cand = len(n_t)
+    # merge nodes closer than eps along their edge (seed 5.3.4)
+    lens = np.linalg.norm(V[E[sil, 1]] - V[E[sil, 0]], axis=1)
+    o = np.lexsort((kinds, n_t, n_edge))
+    n_edge, n_t, kinds, n_other = n_edge[o], n_t[o], kinds[o], n_other[o]
+    brk = np.r_[True, (n_edge[1:] != n_edge[:-1]) | ((n_t[1:] - n_t[:-1]) * lens[n_edge[1:]] > eps)]
+    brk = brk[: len(n_t)]  # no candidates at all (nothing is a silhouette): no nodes
+    cl = np.cumsum(brk) - 1
+    ncl = int(cl[-1]) + 1 if cl.size else 0
+    # representative: highest-priority kind (vertex first), its parameter
+    pri = np.lexsort((kinds, cl))
+    firsts = pri[np.r_[True, cl[pri][1:] != cl[pri][:-1]][: len(pri)]]
+    node_edge = n_edge[firsts]
+    node_t = n_t[firsts]
+    node_kind = kinds[firsts]
+    node_other = n_other[firsts]
+    node_ngen = np.bincount(cl, minlength=ncl) + 2
+    ea, eb = V[E[sil[node_edge], 0]], V[E[sil[node_edge], 1]]
+    node_point = ea + (eb - ea) * node_t[:, None]
+    nodes = (node_edge, node_t, node_point, node_kind, node_other, node_ngen)
+    return nodes, (ce, ct, gid[co]), n_cand, n_pairs
+
+
+def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, node_t):
+    """Arcs between consecutive nodes of each silhouette edge, traced from their middle line
+    (moved eps/2 to the free side) back to the light and forward to their receivers; each lit
+    arc's projection on every receiver is a boundary segment (spilling onto the faces across the
+    receiver's edges). Returns (arc edge, arc nodes, t0, t1, blocker towards the light, end
+    blocker, projected end points, segments)."""
+    V = scene.vertices
+    E = scene.edges
+    # arcs: consecutive nodes along each silhouette edge
+    same_e = node_edge[1:] == node_edge[:-1]
+    a0 = np.flatnonzero(same_e)
+    arc_nodes = np.stack([a0, a0 + 1], axis=1)
+    arc_edge = node_edge[a0]
+    t0, t1 = node_t[a0], node_t[a0 + 1]
+    A = V[E[sil[arc_edge], 0]]
+    B = V[E[sil[arc_edge], 1]]
+    M = A + (B - A) * (0.5 * (t0 + t1))[:, None]
+    # the arc's middle line, moved eps/2 to the free side of the silhouette edge
+    O = _free_offset(light, M, B - A, occ[arc_edge], Tolerances(eps).free_offset)
+    back = tracer.trace(O, -light.travel(O), 0.0, light.distance(O) - eps)
+    lit = back.solid_face < 0
+    fwd_idx = np.flatnonzero(lit)
+    Of = O[fwd_idx]
+    fw = tracer.trace(Of, light.travel(Of), 0.0, np.inf)
+    end_b = np.full(len(a0), -1, dtype=np.int64)
+    end_b[fwd_idx] = fw.solid_face
+    # receivers of each lit arc: its end blocker and every face grazed before it, with every
+    # other face met at the same point (coincident and overlapping faces)
+    hit = np.flatnonzero(fw.solid_face >= 0)
+    ev_r = np.concatenate([hit, fw.graze_ray])
+    ev_t = np.concatenate([fw.solid_t[hit], fw.graze_t])
+    ei, ef = tracer.faces_at(Of, light.travel(Of), ev_r, ev_t)
+    rec_arc = [fwd_idx[hit], fwd_idx[fw.graze_ray], fwd_idx[ev_r[ei]]]
+    rec_face = [fw.solid_face[hit], fw.graze_face, ef]
+    nsol = len(rec_arc[0])
+    rec_arc = np.concatenate(rec_arc)
+    rec_face = np.concatenate(rec_face)
+    # one segment per (arc, face); the middle ray's end blocker first
+    key = rec_arc * (scene.n_faces + 1) + rec_face
+    _, first = np.unique(key, return_index=True)
+    first = np.sort(first)
+    rec_arc, rec_face = rec_arc[first], rec_face[first]
+    nsol = int((first < nsol).sum())
+    P0 = A[rec_arc] + (B - A)[rec_arc] * t0[rec_arc, None]
+    P1 = A[rec_arc] + (B - A)[rec_arc] * t1[rec_arc, None]
+    X0, ok0 = _project_to_face(scene, light, P0, rec_face)
+    X1, ok1 = _project_to_face(scene, light, P1, rec_face)
+    ok = ok0 & ok1 & (np.linalg.norm(X1 - X0, axis=1) > Tolerances(eps).min_segment)
+    seg = Segments(rec_face[ok], X0[ok], X1[ok])
+    seg = _spill_to_neighbours(scene, light, eps, seg, P0[ok], P1[ok])
+    ep = np.full((len(a0), 2, 3), np.nan)
+    okk = ok[:nsol]
+    ep[rec_arc[:nsol][okk], 0] = X0[:nsol][okk]
+    ep[rec_arc[:nsol][okk], 1] = X1[:nsol][okk]
+    return arc_edge, arc_nodes, t0, t1, back.solid_face, end_b, ep, seg
 
 
 def _lit_on_arcs(arcs, e, t, tol) -> np.ndarray:
