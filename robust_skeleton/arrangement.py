@@ -417,13 +417,13 @@ class Arrangement:
         starts = np.r_[0, np.cumsum(counts)]
         parts = [self._cycles_chunk(graph, verts, o[starts[sl.start]:starts[sl.stop]])
                  for sl in G.weight_chunks(counts, max_edges)]
-        if len(parts) == 1:
-            return parts[0][0]
         if not parts:
             return self._cycles_chunk(graph, verts, o)[0]
-        # cycles in the order of their leaders (first all that hold a half-edge u -> v, by edge
-        # index), as a single pass would list them
+        # cycles in the order of their leaders (by edge index: every cycle holds a half-edge
+        # u -> v with u < v), as a single pass over the edges in their order lists them
         lead = np.concatenate([p[1] for p in parts])
+        if len(parts) == 1 and np.all(lead[1:] > lead[:-1]):
+            return parts[0][0]
         n_he = np.array([len(p[0].he_u) for p in parts])
         cs = np.concatenate([p[0].cyc_start + off for p, off in zip(parts, np.r_[0, np.cumsum(n_he)[:-1]],
                                                                       strict=True)])

@@ -289,3 +289,48 @@ def test_a_free_ray_near_its_regions_outline_is_probed():
     P = np.array([[0.5 * w, 0.5, 0.0]])
     tr = tracer.trace(P, np.array([[0.0, 0.0, 1.0]]), eps, np.inf, ignore=np.array([0]))
     assert tr.solid_face[0] < 0 and len(tr.graze_ray) == 0
+
+
+def test_cycles_traced_in_chunks_equal_one_pass():
+    """Faces' cycles are traced in chunks of faces to bound memory: the half-edges, cycles, areas
+    and their order must be those of a single pass over all faces (later phases index them)."""
+    from robust_skeleton.arrangement import Arrangement, Graph
+    from robust_skeleton.pipeline import default_eps
+    from robust_skeleton.regions import segments_2d
+    from robust_skeleton.skeleton import build_skeleton, edge_sides
+
+    b = Builder()
+    for i in range(4):  # a ground of 4 x 2 tiles
+        for j in range(2):
+            _plate(b, 4 * i, 4 * j, 4 * i + 4, 4 * j + 4, 0.0)
+    for i in range(3):
+        for j in range(2):
+            x, y = 1 + 4.5 * i, 1 + 3.5 * j
+            _plate(b, x, y, x + 2, y + 2, 1.0 + 0.1 * (i + 3 * j))
+    V, F = b.arrays()
+    sc = Scene.from_polygons(V, F)
+    sun = Sun((0.3, 0.2, -1.0))
+    eps = default_eps(sc)
+    tracer = Tracer(sc, eps)
+    from robust_skeleton.intersections import compute_ielements
+    from robust_skeleton.pipeline import _Timer
+
+    iel = compute_ielements(sc, eps, tracer.tri_ids)
+    _, segs = build_skeleton(sc, sun, eps, tracer, iel, _Timer(), edge_sides(sc, sun, eps))
+    arr = Arrangement(sc, eps)
+    graph, verts = arr.build_graph(*segments_2d(sc, segs, eps))
+    # edges in any order (a spliced graph is not sorted by face)
+    p = np.random.default_rng(3).permutation(len(graph.face))
+    graph = Graph(graph.face[p], graph.u[p], graph.v[p], graph.constraint[p])
+    one = arr.cycles(graph, verts, max_edges=10**9)
+    assert len(np.unique(graph.face)) >= 6 and len(one.cyc_area) > 12
+    # a single pass lists the cycles by their leading half-edge u -> v (u < v), in edge order
+    lead = one.cyc_start
+    assert np.all(one.he_u[lead] < one.he_v[lead]) and np.all(np.diff(one.he_edge[lead]) > 0)
+    nxt = np.arange(len(one.he_u)) + 1
+    nxt[np.r_[one.cyc_start[1:], len(one.he_u)] - 1] = one.cyc_start
+    assert np.array_equal(one.he_v, one.he_u[nxt])  # each cycle closes, half-edge after half-edge
+    for max_edges in (1, 5, 17):
+        cut = arr.cycles(graph, verts, max_edges=max_edges)
+        for k in one.__dataclass_fields__:
+            assert np.array_equal(getattr(one, k), getattr(cut, k)), (max_edges, k)
