@@ -379,8 +379,14 @@ class Arrangement:
         xb = pt_xy_of(verts, sc, sface, sv, self.c2d)
         good = su != sv
         inside, _ = _point_in_polygon(sc, sface, 0.5 * (xa + xb), self.c2d)
-        # keep pieces inside the face, except those running along its boundary (already there)
-        good &= inside & ~_along_boundary(sc, sface, xa, xb, self.c2d, self.eps)
+        # keep pieces inside the face, except those running along its boundary (already there):
+        # only pieces between two boundary vertices can (an interior point lies farther than
+        # eps from its face's boundary, else it would have been put on it)
+        nb = verts.n_orig + len(verts.split_t)
+        ib = np.flatnonzero(good & inside & (su < nb) & (sv < nb))
+        along = np.zeros(len(su), bool)
+        along[ib] = _along_boundary(sc, sface[ib], xa[ib], xb[ib], self.c2d, self.eps)
+        good &= inside & ~along
         return su[good], sv[good], sface[good]
 
     def _on_boundary(self, faces, k, pid, face, xy, a, b):
@@ -444,28 +450,28 @@ class Arrangement:
         f, u, v, con = graph.face[sel], graph.u[sel], graph.v[sel], graph.constraint[sel]
         eidx = sel
         NV = np.int64(verts.n + 1)
+        # (face, vertex) ids once; each round peels the edges with an end of degree < 2
+        _, inv = np.unique(np.concatenate([f * NV + u, f * NV + v]), return_inverse=True)
+        iu, iv = inv.ravel()[: len(f)], inv.ravel()[len(f):]
+        n_ids = int(inv.max()) + 1 if inv.size else 0
+        alive = np.ones(len(f), bool)
         for _ in range(Tolerances.prune_rounds + 1):
-            ku = f * NV + u
-            kv = f * NV + v
-            allk = np.concatenate([ku, kv])
-            uk, inv = np.unique(allk, return_inverse=True)
-            deg = np.bincount(inv.ravel())
-            du = deg[inv[: len(f)]]
-            dv = deg[inv[len(f):]]
-            dead = (du < 2) | (dv < 2)
+            deg = np.bincount(iu[alive], minlength=n_ids) + np.bincount(iv[alive], minlength=n_ids)
+            dead = alive & ((deg[iu] < 2) | (deg[iv] < 2))
             if not dead.any():
                 break
             if _ == Tolerances.prune_rounds:
                 raise RuntimeError("pruning dangling split edges did not converge; please report this scene")
-            k_ = ~dead
-            f, u, v, con, eidx = f[k_], u[k_], v[k_], con[k_], eidx[k_]
+            alive &= ~dead
+        if not alive.all():
+            f, u, v, con, eidx = f[alive], u[alive], v[alive], con[alive], eidx[alive]
         m = len(f)
         hf = np.concatenate([f, f])
         hu = np.concatenate([u, v])
         hv = np.concatenate([v, u])
         he = np.concatenate([eidx, eidx])
         xy_u = pt_xy_of(verts, sc, hf, hu, self.c2d)
-        xy_v = pt_xy_of(verts, sc, hf, hv, self.c2d)
+        xy_v = np.concatenate([xy_u[m:], xy_u[:m]])  # the head of a half-edge is its twin's tail
         dvec = xy_v - xy_u
         ang = np.arctan2(dvec[:, 1], dvec[:, 0])
         korig = hf * NV + hu
