@@ -170,7 +170,7 @@ class Arrangement:
         # at a node, left a fraction of eps apart, would leave a sliver edge that breaks the
         # planar embedding (a piece of a re-split n-gon then keeps no boundary at all)
         lab = _merge_close(pt_face[rest], pt_xy[rest], Tolerances(eps).merge_points)
-        ul, first, inv = np.unique(lab, return_index=True, return_inverse=True)
+        _, first, inv = np.unique(lab, return_index=True, return_inverse=True)
         n0 = len(sc.vertices)
         pid_final[rest] = n0 + len(split_t) + inv.ravel()
         verts = Vertices(n0, split_e, split_t, pt_face[rest[first]], pt_xy[rest[first]])

@@ -113,7 +113,8 @@ def region_neighbours(
         smooth[cw_all[c[along & okc[c]]]] = False
     # region edges lying on a smooth welded edge (in chunks of regions: every region edge is
     # looked at, the few on such edges are kept)
-    fe_s = np.sort(scene.corner_face * np.int64(len(E)) + scene.corner_edge)  # < 2^62: int32 meshes
+    # keys face * n_edges + edge, in int64 (below 2^62 for any mesh with int32 indices)
+    fe_s = np.sort(scene.corner_face.astype(np.int64) * len(E) + scene.corner_edge)
     n = np.diff(regions.offsets)
     parts = [_on_smooth_edges(scene, regions, verts, smooth, fe_s, sl) for sl in G.weight_chunks(n)]
     if not parts:
@@ -189,7 +190,7 @@ def _on_smooth_edges(scene, regions: Regions, verts, smooth: np.ndarray, fe_s: n
     tu, tv = t_of(u, spl_u, si_u), t_of(v, spl_v, si_v)
     ok &= (tu >= 0) & (tv >= 0)
     # the edge must be one of the face's own edges
-    q = f * np.int64(len(E)) + e
+    q = f.astype(np.int64) * len(E) + e
     jj = np.clip(np.searchsorted(fe_s, q), 0, max(len(fe_s) - 1, 0))
     ok &= fe_s[jj] == q
     w = scene.welded_edge[e]
