@@ -420,7 +420,7 @@ class Arrangement:
         o = np.argsort(graph.face, kind="stable")
         counts = np.bincount(graph.face, minlength=self.scene.n_faces)
         counts = counts[counts > 0]
-        starts = np.r_[0, np.cumsum(counts)]
+        starts = G.offsets_from_sizes(counts)
         parts = [self._cycles_chunk(graph, verts, o[starts[sl.start]:starts[sl.stop]])
                  for sl in G.weight_chunks(counts, max_edges)]
         if not parts:

@@ -105,7 +105,7 @@ def region_neighbours(
     k = scene.face_sizes[segs.face]
     for sl in G.weight_chunks(k):  # every segment against every edge of its face
         rs = np.repeat(np.arange(sl.start, sl.stop), k[sl])
-        c = scene.face_offsets[segs.face][rs] + G.ragged_arange(k[sl])
+        c = scene.face_offsets[segs.face[rs]] + G.ragged_arange(k[sl])
         a, b = V[scene.corner_verts[c]], V[scene.corner_verts[scene.corner_next[c]]]
         d0, _ = G.point_segment_distance(segs.p0[rs], a, b)
         d1, _ = G.point_segment_distance(segs.p1[rs], a, b)
