@@ -1,11 +1,14 @@
 """Benchmark: one row per scene (run in its own process for its peak memory).
 
 Usage: python bench/bench.py [--profile] [scene[:light] ...]
-(scenes: bunny_field forest city room bunny_field2 bunny_field4; light: sun, point)
+(scenes: bunny_field forest city room bunny_field2 bunny_field4; light: sun, point, study)
 Prints faces, silhouette edges, nodes, arcs, output faces, seconds per phase, total, peak memory,
 and the floor: Embree building its BVH and casting one shadow ray per input face; then a table of
 what came out (faces, lit faces and area, a hash of the result arrays) to compare code versions.
 With --profile, each row also runs under cProfile and its top functions (own time) are printed.
+Light "study": a 17-step sun study (21 March 2027, 8:00 to 16:00 every 30 min, London) and, in
+the same process, one single-sun run of its noon sun on a fresh Scene: the study's cost in
+single runs.
 """
 
 from __future__ import annotations
@@ -94,8 +97,43 @@ def one(name: str, light: str, profile: bool = False) -> dict:
     )
 
 
+STUDY = dict(date=(2027, 3, 21), start=8, end=16, step=30, latitude=51.5, longitude=-0.13, utc=0.0)
+
+
+def one_study(name: str) -> dict:
+    import datetime as dt
+
+    import numpy as np
+    import scenes
+
+    from robust_skeleton import Scene, Sun, compute_shadows, study_times, sun_direction, sun_study
+
+    V, off, cv = getattr(scenes, name)()
+    S = STUDY
+    times, hours = study_times(dt.date(*S["date"]), dt.time(S["start"]), dt.time(S["end"]), S["step"],
+                               S["utc"])
+    suns = [Sun(tuple(sun_direction(t, S["latitude"], S["longitude"]))) for t in times]
+    t0 = time.perf_counter()
+    res1 = compute_shadows(Scene(V, off, cv), suns[len(suns) // 2])
+    single = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    st = sun_study(Scene(V, off, cv), suns, hours)
+    total = time.perf_counter() - t0
+    A = st.face_areas()
+    h = hashlib.sha1()
+    for arr in (st.face_offsets, st.corner_verts, st.lit, st.source_face, st.vertices):
+        h.update(np.ascontiguousarray(arr).tobytes())
+    return dict(scene=name, light="study", faces=int(len(off) - 1), steps=len(suns), out=st.n_faces,
+                single_out=res1.n_faces, single=single, total=total, phases=st.stats["seconds"],
+                hours_area=float(A @ st.sun_hours), area=float(A.sum()), digest=h.hexdigest()[:12],
+                peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+
+
 def main(argv):
     if len(argv) >= 3 and argv[0] == "--one":
+        if argv[2] == "study":
+            print(json.dumps(one_study(argv[1])))
+            return 0
         print(json.dumps(one(argv[1], argv[2], profile=len(argv) > 3 and argv[3] == "--profile")))
         return 0
     profile = "--profile" in argv
@@ -103,6 +141,7 @@ def main(argv):
     jobs = [a.split(":") if ":" in a else (a, "sun") for a in argv] or [
         ("bunny_field", "sun"), ("bunny_field", "point"), ("forest", "sun"), ("city", "sun"),
         ("room", "sun"), ("room", "point"), ("bunny_field2", "sun"), ("bunny_field4", "sun"),
+        ("city", "study"), ("bunny_field", "study"),
     ]
     rows = []
     for name, light in jobs:
@@ -116,6 +155,8 @@ def main(argv):
         rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
         r = rows[-1]
         print(f"# {name}/{light}: {r['total']:.2f} s", file=sys.stderr)
+    studies = [r for r in rows if r["light"] == "study"]
+    rows = [r for r in rows if r["light"] != "study"]
     phases = ["setup", "intersections", "silhouettes", "nodes", "arcs", "split", "classify", "merge",
               "check", "output"]
     print("| scene | light | faces | silh. edges | nodes | arcs | faces out | "
@@ -132,6 +173,15 @@ def main(argv):
     for r in rows:
         print(f"| {r['scene']} | {r['light']} | {r['out']} | {r['lit_faces']} | {r['lit_area']:.6f} | "
               f"{r['area']:.6f} | {r['digest']} |")
+    if studies:
+        print("\n| scene | study steps | faces out | " + " | ".join(phases)
+              + " | study s | peak MB | single sun s (its faces out) | study / single | digest |")
+        print("|" + "---|" * (9 + len(phases)))
+        for r in studies:
+            ph = " | ".join(f"{r['phases'].get(p, 0):.2f}" for p in phases)
+            print(f"| {r['scene']} | {r['steps']} | {r['out']} | {ph} | {r['total']:.2f} | "
+                  f"{r['peak_mb']:.0f} | {r['single']:.2f} ({r['single_out']}) | "
+                  f"{r['total'] / r['single']:.1f}x | {r['digest']} |")
     for r in rows:
         if r.get("profile"):
             print(f"\n{r['scene']}/{r['light']}: top functions by own time (cProfile, which slows the run)")

@@ -8,6 +8,7 @@ from .pipeline import compute_shadows, default_eps
 from .result import Cancelled, CornerWeights, ShadowResult
 from .scene import Scene
 from .skeleton import Skeleton
+from .study import StudyResult, study_times, sun_direction, sun_study
 
 __all__ = [
     "LIGHTS",
@@ -18,8 +19,12 @@ __all__ = [
     "Scene",
     "ShadowResult",
     "Skeleton",
+    "StudyResult",
     "Sun",
     "compute_shadows",
     "default_eps",
+    "study_times",
+    "sun_direction",
+    "sun_study",
 ]
 __version__ = "0.1.0"

@@ -15,6 +15,9 @@ from .tolerances import Tolerances
 
 
 def assemble(scene: Scene, light, regions: Regions, lit_r, verts: Vertices, sk, eps) -> ShadowResult:
+    """The output arrays of the pieces. ``lit_r``: a flag per region, or a row of flags (one
+    per light of a study: boundary edges are then where any flag changes); ``light`` None leaves
+    ``facing`` False (a study sets it per light)."""
     V = scene.vertices
     E = scene.edges
     n0 = verts.n_orig
@@ -100,29 +103,35 @@ def assemble(scene: Scene, light, regions: Regions, lit_r, verts: Vertices, sk, 
     # ---- facing
     n = scene.face_normals[face]
     q = scene.face_centroid[face]
-    facing = light.plane_side(n, q) < 0
-    # ---- boundary edges: output edges whose incident faces differ in lit state
+    facing = light.plane_side(n, q) < 0 if light is not None else np.zeros(len(face), bool)
+    bedges = boundary_edges(offs, cv, len(out_V), lit)
+    res = ShadowResult(out_V, offs, cv, lit, facing, face, cw, bedges, sk)
+    res.stats["weight_errors"] = n_weight_errors
+    return res
+
+
+def boundary_edges(offs: np.ndarray, cv: np.ndarray, n_verts: int, lit: np.ndarray) -> np.ndarray:
+    """Output vertex pairs (b, 2) of the edges whose incident faces differ in ``lit`` (a flag per
+    face, or a row of flags: differ in any)."""
+    sizes = np.diff(offs)
     nxt = G.next_in_rows(offs)
     a, b = cv, cv[nxt]
     lo, hi = np.minimum(a, b), np.maximum(a, b)
-    litc = np.repeat(lit, sizes)
-    key = lo.astype(np.int64) * (len(out_V) + 1) + hi
+    litc = np.repeat(lit, sizes, axis=0)
+    key = lo.astype(np.int64) * (n_verts + 1) + hi
     o2 = np.argsort(key, kind="stable")
     ks = key[o2]
     ls = litc[o2]
     grp = np.r_[True, ks[1:] != ks[:-1]]
     gid = np.cumsum(grp) - 1
     ng = int(gid[-1]) + 1 if gid.size else 0
-    anyl = np.zeros(ng, bool)
-    anys = np.zeros(ng, bool)
+    anyl = np.zeros((ng,) + lit.shape[1:], bool)
+    anys = np.zeros((ng,) + lit.shape[1:], bool)
     np.logical_or.at(anyl, gid, ls)
     np.logical_or.at(anys, gid, ~ls)
-    mixed = anyl & anys
+    mixed = (anyl & anys).reshape(ng, -1).any(axis=1)
     ku = ks[grp][mixed]
-    bedges = np.stack([ku // (len(out_V) + 1), ku % (len(out_V) + 1)], axis=1)
-    res = ShadowResult(out_V, offs, cv, lit, facing, face, cw, bedges, sk)
-    res.stats["weight_errors"] = n_weight_errors
-    return res
+    return np.stack([ku // (n_verts + 1), ku % (n_verts + 1)], axis=1)
 
 
 def mean_value_weights(scene, rep, cc, xy, m):

@@ -15,15 +15,22 @@ from .scene import Scene
 from .tolerances import Tolerances
 
 
-def restore_missing(scene, light, eps, tracer, regions: Regions, lit_r, verts, arr):
+def vote(scene, lights, eps, tracer, regions: Regions, verts, arr) -> np.ndarray:
+    """The full vote of :func:`classify_regions` under each light: (n regions, n lights)."""
+    return np.stack([classify_regions(scene, light, eps, tracer, regions, verts, arr)
+                     for light in lights], axis=1).reshape(len(regions.face), len(lights))
+
+
+def restore_missing(scene, lights, eps, tracer, regions: Regions, lit_r, verts, arr):
     """Every input face keeps at least one piece: a face the split left with none (a sliver
-    whose cycles measure zero area) comes back as its own polygon, classified like any piece."""
+    whose cycles measure zero area) comes back as its own polygon, classified like any piece
+    (``lit_r``: one column per light of ``lights``)."""
     miss = np.flatnonzero(np.bincount(regions.face, minlength=scene.n_faces) == 0)
     if miss.size == 0:
         return regions, lit_r
     corners, k = G.csr_gather(scene.face_offsets, miss)
     add = Regions(miss, G.offsets_from_sizes(k), scene.corner_verts[corners], np.full(len(miss), -1))
-    lit_add = classify_regions(scene, light, eps, tracer, add, verts, arr)
+    lit_add = vote(scene, lights, eps, tracer, add, verts, arr)
     face = np.concatenate([regions.face, add.face])
     offs = np.concatenate([regions.offsets, regions.offsets[-1] + add.offsets[1:]])
     return (Regions(face, offs, np.concatenate([regions.vids, add.vids]),
@@ -44,11 +51,12 @@ def area_check(scene: Scene, regions: Regions, verts, arr) -> np.ndarray:
     return np.flatnonzero(np.abs(got - want) > tol)
 
 
-def fallback(scene, light, eps, tracer, arr, regions: Regions, lit_r, verts: Vertices, faces, sf, q0, q1):
+def fallback(scene, lights, eps, tracer, arr, regions: Regions, lit_r, verts: Vertices, faces, sf, q0, q1):
     """Split the given faces again, by a method that cannot lose area: the face polygon is cut
     by the full lines of its boundary segments (manifold3d CrossSection booleans), so that every
     piece lies on one side of every segment and has one state; the pieces are classified anew.
-    Their new vertices are interior points of the face (corners stay shared)."""
+    Their new vertices are interior points of the face (corners stay shared). ``lit_r``: one
+    column per light of ``lights``."""
     from manifold3d import CrossSection, FillRule
 
     c2 = arr.c2d
@@ -130,7 +138,7 @@ def fallback(scene, light, eps, tracer, arr, regions: Regions, lit_r, verts: Ver
     offs = G.offsets_from_sizes(sizes)
     fb = Regions(np.asarray(f_out, dtype=np.int64), offs,
                  np.concatenate(loops) if loops else np.zeros(0, np.int64), np.full(len(loops), -1))
-    lit_fb = classify_regions(scene, light, eps, tracer, fb, verts2, arr)
+    lit_fb = vote(scene, lights, eps, tracer, fb, verts2, arr)
     keep = ~np.isin(regions.face, faces)
     kr = np.flatnonzero(keep)
     L = np.diff(regions.offsets)[kr]

@@ -9,6 +9,7 @@ from xml.sax.saxutils import escape
 import numpy as np
 
 from . import _util as U
+from . import grouping as G
 from .result import ShadowResult
 
 # Kd colours of the two OBJ materials
@@ -55,22 +56,36 @@ def projected_region(res: ShadowResult, lit: bool = False, normal=(0.0, 0.0, 1.0
     """The union of the output faces of one state (shadowed by default) projected along
     ``normal`` onto the plane through ``origin``, as a manifold3d CrossSection in plane
     coordinates (faces seen edge-on project to nothing)."""
+    return projected_faces(res.vertices, res.face_offsets, res.corner_verts, res.lit == lit, normal, origin)
+
+
+def projected_faces(V, face_offsets, corner_verts, mask, normal=(0.0, 0.0, 1.0), origin=(0.0, 0.0, 0.0)):
+    """The union of the polygons flagged in ``mask`` projected along ``normal`` onto the plane
+    through ``origin``: a manifold3d CrossSection in plane coordinates (metres for a scene in
+    metres; polygons seen edge-on project to nothing)."""
     from manifold3d import CrossSection, FillRule, OpType
 
     n, x, y = plane_axes(normal)
-    P = res.vertices - np.asarray(origin, dtype=np.float64)
+    P = np.asarray(V, dtype=np.float64) - np.asarray(origin, dtype=np.float64)
     xy = np.stack([P @ x, P @ y], axis=1)
-    loops = []
-    for i in np.flatnonzero(res.lit == lit):
-        q = xy[res.corner_verts[res.face_offsets[i]:res.face_offsets[i + 1]]]
-        a = 0.5 * np.sum(U.cross2(q, np.roll(q, -1, axis=0)))
-        if abs(a) <= 1e-12 * max(float(np.ptp(q)), 1e-300) ** 2:
-            continue
-        loops.append(q if a > 0 else q[::-1])
+    offs = np.asarray(face_offsets)
+    faces = np.flatnonzero(mask)
+    if not len(faces):
+        return CrossSection()
+    corners, k = G.csr_gather(offs, faces)
+    q = xy[corner_verts[corners]]
+    row = np.repeat(np.arange(len(faces)), k)
+    sub = G.offsets_from_sizes(k)
+    nxt = G.next_in_rows(sub)
+    a = 0.5 * np.bincount(row, weights=U.cross2(q, q[nxt]), minlength=len(faces))
+    span = np.maximum(np.maximum.reduceat(q, sub[:-1]) - np.minimum.reduceat(q, sub[:-1]), 0).max(1)
+    keep = np.abs(a) > 1e-12 * np.maximum(span, 1e-300) ** 2
+    loops = [lp if ai > 0 else lp[::-1]
+             for lp, ai, kp in zip(np.split(q, sub[1:-1]), a, keep, strict=True) if kp]
     if not loops:
         return CrossSection()
-    # faces of one state do not overlap in 3-D, but their projections may: union, not even-odd
-    return CrossSection.batch_boolean([CrossSection([q], fillrule=FillRule.Positive) for q in loops],
+    # polygons that do not overlap in 3-D may overlap in projection: union, not even-odd
+    return CrossSection.batch_boolean([CrossSection([lp], fillrule=FillRule.Positive) for lp in loops],
                                       OpType.Add)
 
 

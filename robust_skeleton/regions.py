@@ -345,7 +345,13 @@ def region_xy(scene, regions: Regions, verts, arr):
 
 
 def merge_equal(arr: Arrangement, graph: Graph, verts, cyc: Cycles, regions: Regions, lit_r):
-    """Drop constraint edges between pieces of equal state, re-trace, keep faces that stay simple."""
+    """Drop constraint edges between pieces of equal state, re-trace, keep faces that stay simple.
+    ``lit_r``: a flag per region, or a row of flags per region (one per light: pieces merge
+    where every flag agrees)."""
+    if lit_r.ndim == 2:
+        rows, label = np.unique(lit_r, axis=0, return_inverse=True)
+        regions, label = merge_equal(arr, graph, verts, cyc, regions, label.reshape(-1))
+        return regions, rows[label]
     sc = arr.scene
     split_reg = regions.cycle >= 0
     if not split_reg.any():
@@ -406,7 +412,8 @@ def merge_equal(arr: Arrangement, graph: Graph, verts, cyc: Cycles, regions: Reg
     face = np.concatenate([regions.face[ko], cyc2.cyc_face[gc]])
     sizes = np.concatenate([L1, L2])
     offs = G.offsets_from_sizes(sizes)
-    lit = np.concatenate([lit_r[ko], st2[gc] == 1])
+    st_new = st2[gc] == 1 if lit_r.dtype == bool else st2[gc]
+    lit = np.concatenate([lit_r[ko], st_new])
     return Regions(face, offs, np.concatenate([vid1, vid2]), np.full(len(face), -1)), lit
 
 

@@ -50,12 +50,17 @@ class ShadowResult:
 
     def face_areas(self) -> np.ndarray:
         """Area of every output face (Newell)."""
-        V = self.vertices
-        cv = self.corner_verts
-        nxt = G.next_in_rows(self.face_offsets)
-        c = V.mean(0)
-        cr = np.cross(V[cv] - c, V[cv[nxt]] - c)
-        return 0.5 * np.linalg.norm(np.add.reduceat(cr, self.face_offsets[:-1], axis=0), axis=1)
+        return polygon_areas(self.vertices, self.face_offsets, self.corner_verts)
+
+
+def polygon_areas(V: np.ndarray, offsets: np.ndarray, cv: np.ndarray) -> np.ndarray:
+    """Area of every polygon of a mesh in Blender's layout (Newell)."""
+    if len(offsets) < 2:
+        return np.zeros(0)
+    nxt = G.next_in_rows(offsets)
+    c = V.mean(0)
+    cr = np.cross(V[cv] - c, V[cv[nxt]] - c)
+    return 0.5 * np.linalg.norm(np.add.reduceat(cr, offsets[:-1], axis=0), axis=1)
 
 
 class Cancelled(Exception):
