@@ -181,7 +181,10 @@ def build_mesh(name: str, V_local, off, cv) -> bpy.types.Mesh:
 
 
 def write_results(res, items_used, vo, fo, co, opts) -> list:
-    """One new mesh per source object holding its split faces, with every attribute carried."""
+    """One new mesh per source object holding its split faces, with every attribute carried.
+    ``opts``: the attribute names (lit_name, facing_name: skipped when lit_name is None;
+    boundary_name), ``face_attrs`` (name, data type, value per output face) to add, and the
+    scene's corner vertices."""
     from collections import OrderedDict
 
     groups: OrderedDict = OrderedDict()
@@ -266,10 +269,12 @@ def write_results(res, items_used, vo, fo, co, opts) -> list:
             elif dom == "EDGE":
                 _edge_attr(me, n, dt, ks, items_used, res, used_v, nw, first_c, sec_c, vcorner,
                            in_cv, vo)
-        # --- shadow attributes
-        lit_name = opts["lit_name"]
-        _set_attr(me, lit_name, "FACE", "BOOLEAN", res.lit[faces])
-        _set_attr(me, opts["facing_name"], "FACE", "BOOLEAN", res.facing[faces])
+        # --- shadow attributes (a sun study writes its own face attributes instead)
+        if opts.get("lit_name"):
+            _set_attr(me, opts["lit_name"], "FACE", "BOOLEAN", res.lit[faces])
+            _set_attr(me, opts["facing_name"], "FACE", "BOOLEAN", res.facing[faces])
+        for name, dtype, values in opts.get("face_attrs", ()):
+            _set_attr(me, name, "FACE", dtype, values[faces])
         be = res.boundary_edges
         loc = np.full(len(res.vertices), -1, dtype=np.int64)
         loc[used_v] = np.arange(len(used_v))

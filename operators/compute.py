@@ -1,4 +1,5 @@
-"""bpy.ops.exact_shadows.compute: the Compute exact shadows operator."""
+"""bpy.ops.exact_shadows.compute (Compute exact shadows) and the modal worker it shares with the
+sun study: the core runs in a worker thread, with a progress bar and Esc to cancel."""
 
 from __future__ import annotations
 
@@ -9,57 +10,31 @@ import bpy
 from ..robust_skeleton import Cancelled
 from .adapter import JobError
 from .job import Options, compute, finish, prepare, run_job
+from .props import OUTPUTS, TARGETS
 
 
-class EXACT_SHADOWS_OT_compute(bpy.types.Operator):
-    """Split the scene's faces along the exact shadow boundaries of a sun or point lamp"""
+class WorkerOperator:
+    """A modal operator whose core runs in a worker thread. Subclasses give ``_prepare(context)``
+    (main thread, reads the scene), ``_compute(prep, core_progress)`` (no bpy), ``_finish(context,
+    prep, result)`` (main thread, writes) and ``_done(context, summary)``."""
 
-    bl_idname = "exact_shadows.compute"
-    bl_label = "Compute exact shadows"
-    bl_options = {"REGISTER", "UNDO"}
-
-    light: bpy.props.StringProperty(
-        name="Light", description="Light object (empty: the active or only light)"
-    )
-    eps: bpy.props.FloatProperty(name="Epsilon", description="Robustness length; 0 = automatic", min=0.0,
-                                 default=0.0, precision=6, unit="LENGTH")
-    targets: bpy.props.EnumProperty(
-        name="Targets",
-        items=[("VISIBLE", "Visible", "All visible objects receive shadows"),
-               ("SELECTED", "Selected", "Only selected objects are split (all visible ones cast)"),
-               ("ALL", "All", "Every visible object, selected or not")],
-        default="VISIBLE",
-    )
-    output: bpy.props.EnumProperty(
-        name="Output",
-        items=[("NEW", "New objects", "New objects in the 'Exact Shadows' collection; sources hidden"),
-               ("REPLACE", "Replace", "Replace the source mesh data (undo restores it)")],
-        default="NEW",
-    )
-    lit_attribute: bpy.props.StringProperty(name="Lit attribute", default="shadow_lit")
-    boundary_attribute: bpy.props.StringProperty(name="Boundary attribute", default="shadow_boundary")
-    show_skeleton: bpy.props.BoolProperty(name="Show skeleton", description="Add the skeleton's nodes and "
-                                          "arcs as a wire object", default=False)
-
-    def _opts(self):
-        return Options(self.light, self.eps, self.targets, self.output, self.lit_attribute,
-                       "shadow_facing", self.boundary_attribute, self.show_skeleton)
+    _what = "Exact shadows"
 
     def execute(self, context):
         """Synchronous run (scripts, background mode, redo panel)."""
         try:
-            summary = run_job(context, self._opts(), progress=lambda s: None)
+            prep = self._prepare(context)
+            summary = self._finish(context, prep, self._compute(prep, None))
         except JobError as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         return self._done(context, summary)
 
-    # ---- interactive: the core runs in a worker thread; progress bar, status text, Esc cancels
     def invoke(self, context, event):
         if context.window is None or bpy.app.background:
             return self.execute(context)
         try:
-            self._prep = prepare(context, self._opts(), progress=lambda s: None)
+            self._prep = self._prepare(context)
         except JobError as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
@@ -74,7 +49,7 @@ class EXACT_SHADOWS_OT_compute(bpy.types.Operator):
 
         def work():
             try:
-                self._result = compute(self._prep, progress=lambda s: None, core_progress=core_progress)
+                self._result = self._compute(self._prep, core_progress)
             except BaseException as e:  # reported from the main thread
                 self._error = e
 
@@ -100,20 +75,66 @@ class EXACT_SHADOWS_OT_compute(bpy.types.Operator):
         if self._thread.is_alive():
             context.window_manager.progress_update(int(100 * self._frac))
             context.workspace.status_text_set(
-                f"Exact shadows: {self._phase} ({100 * self._frac:.0f} %) - Esc to cancel"
+                f"{self._what}: {self._phase} ({100 * self._frac:.0f} %) - Esc to cancel"
             )
             return {"RUNNING_MODAL"}
         self._end(context)
         if isinstance(self._error, Cancelled):
-            self.report({"WARNING"}, "Exact shadows cancelled: the scene is unchanged")
+            self.report({"WARNING"}, f"{self._what} cancelled: the scene is unchanged")
             return {"CANCELLED"}
         if self._error is not None:
             e = self._error
-            msg = str(e) if isinstance(e, JobError) else f"Exact shadows failed: {e}"
+            msg = str(e) if isinstance(e, JobError) else f"{self._what} failed: {e}"
             self.report({"ERROR"}, msg)
             return {"CANCELLED"}
         try:
-            summary = finish(context, self._prep, self._result, progress=lambda s: None)
+            summary = self._finish(context, self._prep, self._result)
+        except JobError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        return self._done(context, summary)
+
+
+class EXACT_SHADOWS_OT_compute(WorkerOperator, bpy.types.Operator):
+    """Split the scene's faces along the exact shadow boundaries of a sun or point lamp"""
+
+    bl_idname = "exact_shadows.compute"
+    bl_label = "Compute exact shadows"
+    bl_options = {"REGISTER", "UNDO"}
+
+    light: bpy.props.StringProperty(
+        name="Light", description="Light object (empty: the active or only light)"
+    )
+    eps: bpy.props.FloatProperty(name="Epsilon", description="Robustness length; 0 = automatic", min=0.0,
+                                 default=0.0, precision=6, unit="LENGTH")
+    targets: bpy.props.EnumProperty(name="Targets", description="Which objects are split", items=TARGETS,
+                                    default="VISIBLE")
+    output: bpy.props.EnumProperty(name="Output", description="Where the split faces go", items=OUTPUTS,
+                                   default="NEW")
+    lit_attribute: bpy.props.StringProperty(name="Lit attribute", default="shadow_lit",
+                                            description="FACE BOOLEAN attribute: True where lit")
+    boundary_attribute: bpy.props.StringProperty(name="Boundary attribute", default="shadow_boundary",
+                                                 description="EDGE BOOLEAN attribute: True on boundaries")
+    show_skeleton: bpy.props.BoolProperty(name="Show skeleton", description="Add the skeleton's nodes and "
+                                          "arcs as a wire object", default=False)
+
+    def _opts(self):
+        return Options(self.light, self.eps, self.targets, self.output, self.lit_attribute,
+                       "shadow_facing", self.boundary_attribute, self.show_skeleton)
+
+    def _prepare(self, context):
+        return prepare(context, self._opts(), progress=lambda s: None)
+
+    def _compute(self, prep, core_progress):
+        return compute(prep, progress=lambda s: None, core_progress=core_progress)
+
+    def _finish(self, context, prep, result):
+        return finish(context, prep, result, progress=lambda s: None)
+
+    def execute(self, context):
+        """Synchronous run (scripts, background mode, redo panel)."""
+        try:
+            summary = run_job(context, self._opts(), progress=lambda s: None)
         except JobError as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}

@@ -161,28 +161,7 @@ def finish(context, prep: Prepared, res, progress=print) -> Summary:
         scene_corner_verts=prep.cv,
     )
     meshes = write_results(res, used, prep.vo, fo, prep.co, names)
-    coll = None
-    if opts.output == "NEW":
-        coll = bpy.data.collections.get(COLLECTION)
-        if coll is None:
-            coll = bpy.data.collections.new(COLLECTION)
-        if coll.name not in context.scene.collection.children:
-            context.scene.collection.children.link(coll)
-    for src, me, _ in meshes:
-        if opts.output == "NEW":
-            ob = bpy.data.objects.new(me.name, me)
-            ob.matrix_world = src.matrix_world.copy()
-            coll.objects.link(ob)
-            ob["exact_shadows_source"] = src.name
-            src.hide_set(True)
-            src.hide_render = True
-        else:
-            old = src.data
-            src.modifiers.clear()  # baked into the new geometry
-            src.data = me
-            name = old.name
-            old.name = f"{name}.before_shadows"  # kept (and restored by undo)
-            me.name = name
+    coll, _ = place_results(context, meshes, opts.output)
     if opts.show_skeleton:
         _skeleton_object(context, res, light_ob, coll)
     A = res.face_areas()
@@ -198,6 +177,38 @@ def finish(context, prep: Prepared, res, progress=print) -> Summary:
     )
     progress(summary.text())
     return summary
+
+
+def place_results(context, meshes, output: str):
+    """Put the new meshes in the scene: as new objects in the 'Exact Shadows' collection (the
+    sources hidden), or as the sources' new data (the old data kept, renamed). Returns the
+    collection (None for REPLACE) and the objects holding the results."""
+    coll = None
+    if output == "NEW":
+        coll = bpy.data.collections.get(COLLECTION)
+        if coll is None:
+            coll = bpy.data.collections.new(COLLECTION)
+        if coll.name not in context.scene.collection.children:
+            context.scene.collection.children.link(coll)
+    obs = []
+    for src, me, _ in meshes:
+        if output == "NEW":
+            ob = bpy.data.objects.new(me.name, me)
+            ob.matrix_world = src.matrix_world.copy()
+            coll.objects.link(ob)
+            ob["exact_shadows_source"] = src.name
+            src.hide_set(True)
+            src.hide_render = True
+            obs.append(ob)
+        else:
+            old = src.data
+            src.modifiers.clear()  # baked into the new geometry
+            src.data = me
+            name = old.name
+            old.name = f"{name}.before_shadows"  # kept (and restored by undo)
+            me.name = name
+            obs.append(src)
+    return coll, obs
 
 
 def run_job(context, opts: Options, progress=print) -> Summary:

@@ -148,10 +148,12 @@ class Arrangement:
         self.c2d = scene.corner_2d()
 
     # -------------------------------------------------------------- graph
-    def build_graph(self, seg_face, q0, q1, edge_splits=None) -> tuple[Graph, Vertices]:
-        """Sub-edges of face boundaries and constraint segments (2-D, in face frames).
-        ``edge_splits`` = (scene edge, t): splits that the edges must also carry (those that
-        neighbouring faces, built before, put on the edges these faces share with them)."""
+    def build_graph(self, seg_face, q0, q1, edge_splits=None, sources: bool = False):
+        """Sub-edges of face boundaries and constraint segments (2-D, in face frames): (graph,
+        vertices). ``edge_splits`` = (scene edge, t): splits that the edges must also carry (those
+        that neighbouring faces, built before, put on the edges these faces share with them).
+        With ``sources``, also every constraint sub-edge with the segment it lies on, as
+        (face, u, v, segment index), before edges of equal ends are made one."""
         sc, eps = self.scene, self.eps
         faces = np.unique(seg_face)
         k = sc.face_sizes[faces]
@@ -178,7 +180,7 @@ class Arrangement:
         on_constraints = (it_face[rec_item[cr]], rec_item[cr], rec_t[cr], pid_final[rec_pid[cr]])
         # memory: what is no longer needed goes before the sub-edges are made (the forest's peak)
         del pt_face, pt_xy, lab, inv, rest, rec_item, rec_t, rec_pid, onb, cr
-        su, sv, sface = self._constraint_edges(verts, *on_constraints)
+        su, sv, sface, sitem = self._constraint_edges(verts, *on_constraints)
         # ---- sub-edges of face boundaries (with every split of their scene edge)
         e_b = sc.corner_edge[bc]
         cl_first = np.searchsorted(cl_e, e_b, side="left")
@@ -200,6 +202,8 @@ class Arrangement:
         firstg = np.r_[True, np.any(keyg[1:] != keyg[:-1], axis=1)]
         sel = order[firstg]
         graph = Graph(gface[sel], lo_[sel], hi_[sel], gcon[sel])
+        if sources:
+            return graph, verts, (sface, su, sv, sitem - len(bc))
         return graph, verts
 
     def _records(self, seg_face, q0, q1, faces, k, bc):
@@ -365,7 +369,7 @@ class Arrangement:
         return cl_e, cl_vid, cl_e[is_split], cl_t[is_split], pid_final
 
     def _constraint_edges(self, verts: Vertices, c_face, c_item, c_t, c_pid):
-        """Sub-edges (u, v, face) of the constraints, from the records on them (face, item,
+        """Sub-edges (u, v, face, item) of the constraints, from the records on them (face, item,
         parameter, output point id): consecutive points along each item, inside the face and not
         along its boundary."""
         sc = self.scene
@@ -374,6 +378,7 @@ class Arrangement:
         same = ci_[1:] == ci_[:-1]
         su, sv = cp_[:-1][same], cp_[1:][same]
         sface = cf_[:-1][same]
+        sitem = ci_[:-1][same]
         del o2, ci_, cp_, cf_, same
         xa = pt_xy_of(verts, sc, sface, su, self.c2d)
         xb = pt_xy_of(verts, sc, sface, sv, self.c2d)
@@ -387,7 +392,7 @@ class Arrangement:
         along = np.zeros(len(su), bool)
         along[ib] = _along_boundary(sc, sface[ib], xa[ib], xb[ib], self.c2d, self.eps)
         good &= inside & ~along
-        return su[good], sv[good], sface[good]
+        return su[good], sv[good], sface[good], sitem[good]
 
     def _on_boundary(self, faces, k, pid, face, xy, a, b):
         """(boundary item, parameter, point id) for the points within eps of a boundary item of

@@ -146,3 +146,26 @@ def unique_pairs(i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     m = int(max(i.max(), j.max())) + 1
     key = np.unique(i.astype(np.int64) * m + j)  # m * m fits in int64 up to 3e9 items
     return key // m, key % m
+
+
+def components(n: int, a: np.ndarray, b: np.ndarray, max_rounds: int = 200) -> np.ndarray:
+    """Connected components of n items linked by pairs (a, b): one root item per component, for
+    every item (roots hooked to the smaller root of each link, then pointer jumping)."""
+    lab = np.arange(n)
+    a = np.asarray(a, dtype=np.int64)
+    b = np.asarray(b, dtype=np.int64)
+    for _ in range(max_rounds):
+        la, lb = lab[a], lab[b]
+        diff = la != lb
+        if not diff.any():
+            return lab
+        la, lb = la[diff], lb[diff]
+        m = np.minimum(la, lb)
+        np.minimum.at(lab, la, m)
+        np.minimum.at(lab, lb, m)
+        while True:  # every pointer goes to a smaller item: jumping ends at the roots
+            nl = lab[lab]
+            if np.array_equal(nl, lab):
+                break
+            lab = nl
+    raise RuntimeError(f"connected components did not converge in {max_rounds} rounds")

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _util as U
 from . import grouping as G
 from .arrangement import Arrangement
 from .assemble import assemble
@@ -18,10 +19,20 @@ from .intersections import compute_ielements
 from .lights import LIGHTS, Light
 from .planarize import planarize
 from .raycast import Tracer
-from .regions import Regions, drop_repeats, merge_equal, regions_of, segments_2d, split_faces
+from .regions import (
+    Regions,
+    drop_repeats,
+    merge_equal,
+    region_areas,
+    region_xy,
+    regions_of,
+    segments_2d,
+    split_faces,
+)
 from .result import ShadowResult
 from .scene import Scene
 from .skeleton import Segments, build_skeleton, edge_sides, node_blockers
+from .tolerances import Tolerances
 
 DEFAULT_EPS_RELATIVE = 1e-5
 
@@ -133,13 +144,22 @@ def _pieces(scene: Scene, lights: list, eps: float, timer, validate_nodes: bool 
             counts["valid_nodes"] = int(node_blockers(sks[0], scene, lights[0], eps, tracer).valid.sum())
     with timer("split"):
         arr = Arrangement(scene, eps)
-        segs = segs_l[0] if len(segs_l) == 1 else _union(segs_l)
-        sf, q0, q1 = segments_2d(scene, segs, eps)
-        graph, verts, cyc, island_faces = split_faces(arr, sf, q0, q1)
+        if len(lights) == 1:
+            sf, q0, q1 = segments_2d(scene, segs_l[0], eps)
+            graph, verts, cyc, island_faces = split_faces(arr, sf, q0, q1)
+        else:
+            segs, member = _union(segs_l)
+            sf, q0, q1, kept = segments_2d(scene, segs, eps, with_index=True)
+            graph, verts, cyc, island_faces, src = split_faces(arr, sf, q0, q1, sources=True)
+            # the union's segment of each sub-edge, then each light's sub-edges
+            on_light = _sub_edges_per_light(src, kept, member, len(segs.face), scene.n_faces, verts)
     with timer("classify"):
         regions = regions_of(scene, cyc, verts, arr, island_faces)
         lit = np.zeros((len(regions.face), len(lights)), bool)
         n_fast = 0
+        if len(lights) > 1:
+            areas = region_areas(scene, regions, verts, arr)
+            shared = _shared_edges(scene, regions, verts, arr, areas)
         for k, light in enumerate(lights):
             timer.report("classify", k, len(lights))
             if len(lights) == 1:
@@ -147,7 +167,7 @@ def _pieces(scene: Scene, lights: list, eps: float, timer, validate_nodes: bool 
                 lit[:, k], nf = classify(scene, light, eps, tracer, regions, verts, arr, nbrs)
             else:
                 lit[:, k], nf = _classify_step(scene, light, eps, tracer, regions, verts, arr,
-                                               sides_l[k], segs_l[k])
+                                               sides_l[k], segs_l[k], shared, on_light[k], areas)
             n_fast += nf
     with timer("merge"):
         regions, lit = merge_equal(arr, graph, verts, cyc, regions, lit)
@@ -171,37 +191,192 @@ def _pieces(scene: Scene, lights: list, eps: float, timer, validate_nodes: bool 
     return _Pieces(scene, back_map, tracer, iel, arr, regions, lit, verts, sks, counts)
 
 
-def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs):
-    """Lit flags of the overlay's pieces under one light of several. A face that receives none
-    of this light's segments has one state under it (the state changes only across them), so
-    it is classified once, as a whole, and its pieces take that state; only the pieces of the
-    faces this light splits are classified one by one."""
+@dataclass
+class _Shared:
+    """The edges that two pieces of one face share (light-independent: made once per study):
+    the two pieces, the edge's key (face, lower vertex id, higher vertex id), its end points in
+    the face's frame; and each piece's mean width (2 area / perimeter)."""
+
+    ra: np.ndarray
+    rb: np.ndarray
+    key: np.ndarray
+    p: np.ndarray
+    q: np.ndarray
+    width: np.ndarray
+
+
+def _shared_edges(scene, regions, verts, arr, areas) -> _Shared:
+    n = np.diff(regions.offsets)
+    rid = np.repeat(np.arange(len(n)), n)
+    nxt = G.next_in_rows(regions.offsets)
+    u, v = regions.vids, regions.vids[nxt]
+    nv = verts.n + 1
+    key = G.pack_keys(regions.face[rid], np.minimum(u, v), np.maximum(u, v), bounds=(scene.n_faces, nv, nv))
+    _, xy = region_xy(scene, regions, verts, arr)
+    perim = np.bincount(rid, weights=np.linalg.norm(xy[nxt] - xy, axis=1), minlength=len(n))
+    o = np.argsort(key, kind="stable")
+    ks = key[o]
+    same = np.flatnonzero(ks[1:] == ks[:-1])  # an edge of two pieces (more only when degenerate)
+    i, j = o[same], o[same + 1]
+    keep = rid[i] != rid[j]
+    i, j = i[keep], j[keep]
+    return _Shared(rid[i], rid[j], key[i], xy[i], xy[nxt[i]], 2 * areas / np.maximum(perim, 1e-300))
+
+
+def _near_segments(face, xy, sf, q0, q1, tol) -> np.ndarray:
+    """Whether each point (face, xy) lies within ``tol`` of one of the segments (sf, q0, q1) of
+    its face (a grid per face, of about one segment per cell, as the broad phase)."""
+    near = np.zeros(len(face), bool)
+    if not len(sf) or not len(face):
+        return near
+    nf = int(max(face.max(), sf.max())) + 1
+    lo = np.full((nf, 2), np.inf)
+    hi = np.full((nf, 2), -np.inf)
+    np.minimum.at(lo, sf, np.minimum(q0, q1))
+    np.maximum.at(hi, sf, np.maximum(q0, q1))
+    lo -= 2 * tol
+    hi += 2 * tol
+    n_seg = np.bincount(sf, minlength=nf)
+    ext = np.where(n_seg > 0, (hi - lo).max(axis=1), 1.0)
+    h = np.maximum(ext / np.maximum(np.ceil(np.sqrt(n_seg)), 1), 4 * tol)
+    s, ix, iy = U.segment_cells_2d(q0, q1, lo[sf], h[sf], np.full(len(sf), tol))
+    bounds = (nf, int(U.GRID_M), int(U.GRID_M))
+    ks = G.pack_keys(sf[s], ix, iy, bounds=bounds)
+    o = np.argsort(ks, kind="stable")
+    ks, s = ks[o], s[o]
+    inside = np.all((xy >= lo[face]) & (xy <= hi[face]), axis=1)
+    pi = np.flatnonzero(inside)
+    c = np.floor((xy[pi] - lo[face[pi]]) / h[face[pi], None]).astype(np.int64)
+    kp = G.pack_keys(face[pi], c[:, 0], c[:, 1], bounds=bounds)
+    first = np.searchsorted(ks, kp, side="left")
+    cnt = np.searchsorted(ks, kp, side="right") - first
+    for sl in G.weight_chunks(cnt):
+        k = cnt[sl]
+        e = np.repeat(np.arange(sl.start, sl.stop), k)
+        j = s[first[e] + G.ragged_arange(k)]
+        d, _ = G.point_segment_distance(xy[pi[e]], q0[j], q1[j])
+        near[pi[e[d <= tol]]] = True
+    return near
+
+
+def _sub_edges_per_light(src, kept, member, n_union, n_faces, verts) -> list:
+    """For each light, the sorted keys of the arrangement's constraint sub-edges that lie on one
+    of its segments. ``src``: sub-edges (face, u, v, index into the kept segments); ``kept``:
+    the union's index of each kept segment; ``member``: per light, its segments' union indices."""
+    face, u, v, seg = src
+    useg = kept[seg]
+    # sub-edges grouped by union segment
+    o = np.argsort(useg, kind="stable")
+    starts = np.searchsorted(useg[o], np.arange(n_union + 1))
+    nv = verts.n + 1
+    keys = G.pack_keys(face[o], np.minimum(u, v)[o], np.maximum(u, v)[o], bounds=(n_faces, nv, nv))
+    out = []
+    for m in member:
+        m = np.unique(m)
+        c, _ = G.csr_gather(starts, m)
+        out.append(np.unique(keys[c]))
+    return out
+
+
+def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, shared: _Shared,
+                   on_keys, areas):
+    """Lit flags of the overlay's pieces under one light of several, classifying each of the
+    light's own cells once. The state changes only across the light's segments, so:
+    - a face that receives none of them is classified once, as a whole;
+    - in the faces it splits, pieces joined by a shared edge form one cell when the edge is a
+      sub-edge of none of the light's segments (``on_keys``: those that are) and both its ends
+      lie farther than 2 x the merge tolerance from each of them (an edge that lies on such a
+      segment, or was snapped beside it, joins nothing: more cells, never fewer); each cell is
+      classified by its largest piece;
+    - a cell of pieces thinner than that tolerance (slivers between the segment and another
+      light's segment a few eps away: any state is right within eps, and their rays all graze)
+      takes the state of the cell across its longest edge that is not on the segment.
+    Neighbour pairs for the classifier's cross-checks are the pieces' pairs, mapped to cells."""
+    sf, q0, q1 = segments_2d(scene, segs, eps)
     has = np.zeros(scene.n_faces, bool)
-    has[segments_2d(scene, segs, eps)[0]] = True
-    own = np.flatnonzero(has[regions.face])
-    whole = np.unique(regions.face[~has[regions.face]])
+    has[sf] = True
+    own_mask = has[regions.face]
+    tol = 2 * Tolerances(eps).merge_points
+    on = np.isin(shared.key, on_keys)
+    cand = np.flatnonzero(own_mask[shared.ra] & ~on)
+    # the edges' ends, each (face, vertex) once
+    nv = verts.n + 1
+    ends = np.r_[shared.key[cand] // nv, shared.key[cand] // (nv * nv) * nv + shared.key[cand] % nv]
+    ue, first, inv = np.unique(ends, return_index=True, return_inverse=True)
+    exy = np.r_[shared.p[cand], shared.q[cand]]
+    near_v = _near_segments(ue // nv, exy[first], sf, q0, q1, tol)
+    inv = inv.reshape(-1)
+    near = near_v[inv[:len(cand)]] | near_v[inv[len(cand):]]
+    link = cand[~near]
+    lab = G.components(len(regions.face), shared.ra[link], shared.rb[link])
+    own = np.flatnonzero(own_mask)
+    _, cell = np.unique(lab[own], return_inverse=True)
+    cell = cell.reshape(-1)
+    n_cells = int(cell.max()) + 1 if len(cell) else 0
+    cell_of = np.full(len(regions.face), -1)
+    cell_of[own] = cell
+    # sliver cells and their donors: the cell across their longest edge that is not on a
+    # segment of this light (any edge, when all are), if that cell is no sliver
+    thin = np.bincount(cell, weights=shared.width[own] > tol, minlength=n_cells) == 0
+    e_in = np.flatnonzero(own_mask[shared.ra])
+    ca, cb = cell_of[shared.ra[e_in]], cell_of[shared.rb[e_in]]
+    L = np.linalg.norm(shared.q[e_in] - shared.p[e_in], axis=1) * np.where(on[e_in], 1e-3, 1.0)
+    sides_ = np.r_[ca, cb], np.r_[cb, ca], np.r_[L, L]
+    ok = (sides_[0] != sides_[1]) & thin[sides_[0]] & ~thin[sides_[1]]
+    src_c, dst_c, w = sides_[0][ok], sides_[1][ok], sides_[2][ok]
+    donor = np.full(n_cells, -1)
+    if len(src_c):
+        o = np.lexsort((-w, src_c))
+        first = o[G.group_starts(src_c[o])]
+        donor[src_c[first]] = dst_c[first]
+    solo = np.flatnonzero(donor < 0)  # the cells classified by rays
+    o = np.lexsort((-areas[own], cell))
+    rep = own[o[G.group_starts(cell[o])]]  # the largest piece of each cell
+    whole = np.unique(regions.face[~own_mask])
     corners, k = G.csr_gather(scene.face_offsets, whole)
-    sub = _subset(regions, own)
-    sub = Regions(np.r_[sub.face, whole], np.r_[sub.offsets, sub.offsets[-1] + np.cumsum(k)],
-                  np.r_[sub.vids, scene.corner_verts[corners]],
-                  np.r_[sub.cycle, np.full(len(whole), -1)])
-    nbrs = region_neighbours(scene, eps, sides, segs, sub, verts)
-    lit_sub, n_fast = classify(scene, light, eps, tracer, sub, verts, arr, nbrs)
+    whole_vids = scene.corner_verts[corners]
+
+    def with_whole(r):
+        return Regions(np.r_[r.face, whole], np.r_[r.offsets, r.offsets[-1] + np.cumsum(k)],
+                       np.r_[r.vids, whole_vids], np.r_[r.cycle, np.full(len(whole), -1)])
+
+    # neighbour pairs: of every piece (own pieces, and whole faces), mapped to the classified
+    # cells (a sliver cell stands for its donor)
+    a, b = region_neighbours(scene, eps, sides, segs, with_whole(_subset(regions, own)), verts)
+    idx = np.full(n_cells, -1)
+    idx[solo] = np.arange(len(solo))
+    stand = np.where(donor >= 0, donor, np.arange(n_cells))
+    to_sub = np.r_[idx[stand[cell]], len(solo) + np.arange(len(whole))]
+    sa, sb = to_sub[a], to_sub[b]
+    keep = (sa != sb) & (sa >= 0) & (sb >= 0)
+    nbrs = G.unique_pairs(np.minimum(sa, sb)[keep], np.maximum(sa, sb)[keep])
+    lit_sub, n_fast = classify(scene, light, eps, tracer, with_whole(_subset(regions, rep[solo])),
+                               verts, arr, nbrs)
     face_lit = np.zeros(scene.n_faces, bool)
-    face_lit[whole] = lit_sub[len(own):]
+    face_lit[whole] = lit_sub[len(solo):]
     lit = face_lit[regions.face]
-    lit[own] = lit_sub[: len(own)]
+    cell_lit = np.zeros(n_cells, bool)
+    cell_lit[solo] = lit_sub[:len(solo)]
+    cell_lit = cell_lit[stand]
+    lit[own] = cell_lit[cell]
     return lit, n_fast
 
 
-def _union(segs_l: list) -> Segments:
-    """The segments of several lights, one copy of each (i-edges are every light's segments)."""
+def _union(segs_l: list):
+    """The segments of several lights, one copy of each (i-edges are every light's segments),
+    and for each light the union's indices of its segments."""
     face = np.concatenate([s.face for s in segs_l])
     p0 = np.concatenate([s.p0 for s in segs_l])
     p1 = np.concatenate([s.p1 for s in segs_l])
-    _, first = np.unique(np.c_[face, p0, p1], axis=0, return_index=True)
-    first = np.sort(first)
-    return Segments(face[first], p0[first], p1[first])
+    _, first, inv = np.unique(np.c_[face, p0, p1], axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first)  # the union in first-seen order
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    idx = rank[inv.reshape(-1)]
+    bounds = np.cumsum([0] + [len(s.face) for s in segs_l])
+    member = [idx[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+    f = first[order]
+    return Segments(face[f], p0[f], p1[f]), member
 
 
 def _to_user(res, back_map) -> None:

@@ -15,9 +15,10 @@ from .scene import Scene
 from .tolerances import Tolerances
 
 
-def segments_2d(scene: Scene, segs, eps: float):
+def segments_2d(scene: Scene, segs, eps: float, with_index: bool = False):
     """Boundary segments (3-D, one face each) in their face's 2-D frame: (face, start, end), with
-    degenerate faces and segments shorter than the tolerance left out."""
+    degenerate faces and segments shorter than the tolerance left out (and with ``with_index``
+    the index in ``segs`` of each segment kept)."""
     o, ax, ay = scene.face_frame
     keep = ~scene.degenerate_face[segs.face]
     sf, p0, p1 = segs.face[keep], segs.p0[keep], segs.p1[keep]
@@ -28,24 +29,33 @@ def segments_2d(scene: Scene, segs, eps: float):
 
     q0, q1 = to2d(p0, sf), to2d(p1, sf)
     ok = np.linalg.norm(q1 - q0, axis=1) > Tolerances(eps).min_segment
+    if with_index:
+        return sf[ok], q0[ok], q1[ok], np.flatnonzero(keep)[ok]
     return sf[ok], q0[ok], q1[ok]
 
 
-def split_faces(arr: Arrangement, sf, q0, q1):
+def split_faces(arr: Arrangement, sf, q0, q1, sources: bool = False):
     """Arrangement of all faces with segments; islands get two bridges to the face boundary.
-    Returns (graph, vertices, cycles, faces still holding islands, to be triangulated)."""
+    Returns (graph, vertices, cycles, faces still holding islands, to be triangulated), and with
+    ``sources`` also every constraint sub-edge with the segment it lies on: (face, u, v,
+    index into sf), in the returned vertex ids (a sub-edge of several segments comes once per
+    segment)."""
     sc = arr.scene
     if len(sf) == 0:
         z = np.zeros(0, dtype=np.int64)
         graph = Graph(z, z, z, np.zeros(0, bool))
         verts = Vertices(len(sc.vertices), z, np.zeros(0), z, np.zeros((0, 2)))
         cyc = Cycles(z, z, z, z, z, z, np.zeros(0), z)
-        return graph, verts, cyc, z
-    graph, verts = arr.build_graph(sf, q0, q1)
+        return (graph, verts, cyc, z) + (((z, z, z, z),) if sources else ())
+    graph, verts, src = arr.build_graph(sf, q0, q1, sources=True)
     cyc = arr.cycles(graph, verts)
     bad = _island_faces(arr, cyc)
+
+    def out(graph, verts, cyc, src):
+        return (graph, verts, cyc, _island_faces(arr, cyc)) + ((src,) if sources else ())
+
     if bad.size == 0:
-        return graph, verts, cyc, bad
+        return out(graph, verts, cyc, src)
     # one bridging pass over the faces with islands only; the splits that the first pass put on
     # their edges are kept, so that their neighbours' boundaries still match. A bridge may still
     # split an edge anew (passing within eps of a concave or busy boundary); the faces on the
@@ -56,22 +66,34 @@ def split_faces(arr: Arrangement, sf, q0, q1):
         k = sc.face_sizes[rebuild]
         bcorner = sc.face_offsets[rebuild].repeat(k) + G.ragged_arange(k)
         fix = np.isin(verts.split_edge, np.unique(sc.corner_edge[bcorner]))
-        inb = np.isin(sf, rebuild)
-        g2, v2 = arr.build_graph(np.concatenate([sf[inb], bf]), np.concatenate([q0[inb], b0]),
-                                 np.concatenate([q1[inb], b1]),
-                                 edge_splits=(verts.split_edge[fix], verts.split_t[fix]))
+        inb = np.flatnonzero(np.isin(sf, rebuild))
+        g2, v2, src2 = arr.build_graph(np.concatenate([sf[inb], bf]), np.concatenate([q0[inb], b0]),
+                                       np.concatenate([q1[inb], b1]),
+                                       edge_splits=(verts.split_edge[fix], verts.split_t[fix]),
+                                       sources=True)
         old_id = _first_pass_split(verts, v2)
         new_e = np.unique(v2.split_edge[old_id < 0])
         others = np.setdiff1d(sc.corner_face[np.isin(sc.corner_edge, new_e)], rebuild)
         if others.size == 0:
-            graph, verts, cyc = _splice(arr, graph, verts, cyc, rebuild, g2, v2, arr.cycles(g2, v2), old_id)
+            graph, verts, cyc, (map1, map2) = _splice(arr, graph, verts, cyc, rebuild, g2, v2,
+                                                      arr.cycles(g2, v2), old_id)
+            # sources: the first build's outside the rebuilt faces, the second's on segments
+            # (not bridges), both in the spliced ids
+            keep1 = ~np.isin(src[0], rebuild)
+            keep2 = src2[3] < len(inb)
+            src = tuple(np.concatenate([a[keep1], b[keep2]]) for a, b in zip(
+                (src[0], map1(src[1]), map1(src[2]), src[3]),
+                (src2[0], map2[src2[1]], map2[src2[2]], inb[np.minimum(src2[3], len(inb) - 1)]),
+                strict=True))
             break
         rebuild = np.union1d(rebuild, others)
     else:  # not settled: build every face again, with the bridges
-        graph, verts = arr.build_graph(np.concatenate([sf, bf]), np.concatenate([q0, b0]),
-                                       np.concatenate([q1, b1]))
+        graph, verts, src = arr.build_graph(np.concatenate([sf, bf]), np.concatenate([q0, b0]),
+                                            np.concatenate([q1, b1]), sources=True)
+        keep = src[3] < len(sf)
+        src = tuple(a[keep] for a in src)
         cyc = arr.cycles(graph, verts)
-    return graph, verts, cyc, _island_faces(arr, cyc)
+    return out(graph, verts, cyc, src)
 
 
 def _island_faces(arr: Arrangement, cyc: Cycles) -> np.ndarray:
@@ -134,7 +156,8 @@ def _splice(arr: Arrangement, graph: Graph, verts: Vertices, cyc: Cycles, faces:
             g2: Graph, v2: Vertices, cyc2: Cycles, old_id: np.ndarray):
     """The first build's arrangement with the faces ``faces`` replaced by a second build of them
     alone (g2, v2, cyc2). ``old_id``: the first build's split equal to each second-build split
-    (-1 for new ones, which lie on edges of ``faces`` only)."""
+    (-1 for new ones, which lie on edges of ``faces`` only). Also returns the maps of the two
+    builds' vertex ids to the spliced ones (a function for the first, an array for the second)."""
     n0, ns1 = verts.n_orig, len(verts.split_t)
     new = np.flatnonzero(old_id < 0)
     nn = len(new)
@@ -176,7 +199,7 @@ def _splice(arr: Arrangement, graph: Graph, verts: Vertices, cyc: Cycles, faces:
                      np.concatenate([verts.split_t, v2.split_t[new]]),
                      np.concatenate([verts.inner_face, v2.inner_face]),
                      np.concatenate([verts.inner_xy, v2.inner_xy]))
-    return graph, verts, cyc
+    return graph, verts, cyc, (map1, map2)
 
 
 @dataclass

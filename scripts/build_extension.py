@@ -3,8 +3,9 @@
     python scripts/build_extension.py --out dist                 # zip without bundled wheels
     python scripts/build_extension.py --out dist --wheels        # per-platform zips with wheels
 
-With --wheels, the cp311 and cp313 wheels of embreex and manifold3d (versions from requirements.txt)
-are downloaded for linux-x64, windows-x64, macos-arm64 and macos-x64, so that each platform's zip
+With --wheels, the cp311 and cp313 wheels of BUNDLED (embreex, manifold3d, and astral and ezdxf for
+sun studies, with ezdxf's dependencies; versions from requirements.txt) are downloaded for
+linux-x64, windows-x64, macos-arm64 and macos-x64, so that each platform's zip
 installs on Blender 4.2 to 5.0 (Python 3.11) and 5.1 to 5.2 (Python 3.13): Blender picks the wheels
 of its own Python. A missing wheel is an error. numpy comes with Blender and is never bundled. The
 manifest is validated before building.
@@ -33,7 +34,9 @@ PLATFORMS = {
 }
 # Blender 4.2 LTS to 5.0 run Python 3.11; Blender 5.1 and 5.2 run Python 3.13
 PYTHONS = ("3.11", "3.13")
-BUNDLED = ("embreex", "manifold3d")
+# the core's compiled libraries, and what sun studies need: solar position (astral) and DXF
+# plans (ezdxf and its dependencies)
+BUNDLED = ("embreex", "manifold3d", "astral", "ezdxf", "pyparsing", "fonttools", "typing_extensions")
 
 
 def blender_ext() -> str:

@@ -1,6 +1,8 @@
 """Run the Exact Shadows job headless with the bpy wheel (no Blender install needed):
 
     python scripts/exact_shadows_job.py scene.blend --light Sun --output out.blend [--eps E] [--targets T]
+    python scripts/exact_shadows_job.py scene.blend study --date 2027-03-21 --latitude 51.5 \
+        --longitude -0.13 --csv out.csv --svg out.svg --output out.blend
 
 Same options and exit codes as ``blender -b scene.blend --command exact_shadows ...``.
 """
