@@ -46,17 +46,20 @@ matrix-py313: .venv-py313/.installed
 	EXACT_SHADOWS_PYTHONS="$(VENV_py313)/bin/python" $(VENV_py313)/bin/python -m pytest -m matrix
 
 ## fuzz: the exactness fuzzer at length (tests/test_fuzz.py; make test runs 60 + 20 examples of it):
-## FUZZ_EXAMPLES scenes and FUZZ_RESPLITS re-splits, shared by FUZZ_JOBS processes (seeds SEED, SEED+1, ...)
+## FUZZ_EXAMPLES scenes, FUZZ_RESPLITS re-splits and FUZZ_STUDIES sun studies (2-4 suns overlaid), shared
+## by FUZZ_JOBS processes (seeds SEED, SEED+1, ...)
 FUZZ_EXAMPLES ?= 5000
 FUZZ_RESPLITS ?= 500
+FUZZ_STUDIES ?= 500
 FUZZ_JOBS ?= 2
 FUZZ_SEED ?= $(shell date +%s)
 fuzz: $(VENV_$(COLUMN))/.installed
-	@echo "fuzz: $(FUZZ_EXAMPLES) scenes + $(FUZZ_RESPLITS) re-splits in $(FUZZ_JOBS) processes, seeds $(FUZZ_SEED)+k (failing scenes also go to out/fuzz_failures/)"
+	@echo "fuzz: $(FUZZ_EXAMPLES) scenes + $(FUZZ_RESPLITS) re-splits + $(FUZZ_STUDIES) studies in $(FUZZ_JOBS) processes, seeds $(FUZZ_SEED)+k (failing scenes also go to out/fuzz_failures/)"
 	@mkdir -p out; pids=""; for k in $$(seq 0 $$(($(FUZZ_JOBS) - 1))); do \
 		HYPOTHESIS_PROFILE=fuzz FUZZ_EXAMPLES=$$(($(FUZZ_EXAMPLES) / $(FUZZ_JOBS))) \
-		FUZZ_RESPLITS=$$(($(FUZZ_RESPLITS) / $(FUZZ_JOBS))) FUZZ_FAILURES=out/fuzz_failures \
-		$(VPY) -m pytest -q tests/test_fuzz.py -k "scenes_are_exact or resplit" -p no:cacheprovider \
+		FUZZ_RESPLITS=$$(($(FUZZ_RESPLITS) / $(FUZZ_JOBS))) FUZZ_STUDIES=$$(($(FUZZ_STUDIES) / $(FUZZ_JOBS))) \
+		FUZZ_FAILURES=out/fuzz_failures \
+		$(VPY) -m pytest -q tests/test_fuzz.py -k "scenes_are_exact or resplit or study" -p no:cacheprovider \
 		--hypothesis-seed=$$(($(FUZZ_SEED) + k)) > out/fuzz_$$k.log 2>&1 & pids="$$pids $$!"; done; \
 	fail=0; for p in $$pids; do wait $$p || fail=1; done; \
 	for k in $$(seq 0 $$(($(FUZZ_JOBS) - 1))); do echo "seed $$(($(FUZZ_SEED) + k)):"; tail -3 out/fuzz_$$k.log; done; \

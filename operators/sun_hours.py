@@ -24,8 +24,8 @@ GROUP = "Exact Sun Hours"
 NODE = "Exact Sun Hours"
 LEGEND = "Exact Sun Hours legend"
 # the ramp: no sun (deep blue), a little (violet), half the day (orange), all of it (pale yellow)
-RAMP = [(0.0, (0.03, 0.05, 0.25, 1.0)), (0.25, (0.35, 0.1, 0.45, 1.0)), (0.6, (0.95, 0.45, 0.1, 1.0)),
-        (1.0, (1.0, 0.95, 0.6, 1.0))]
+RAMP = [(0.0, (0.02, 0.04, 0.3, 1.0)), (0.25, (0.4, 0.08, 0.5, 1.0)), (0.6, (0.95, 0.35, 0.05, 1.0)),
+        (1.0, (1.0, 0.85, 0.15, 1.0))]
 
 
 def sun_hours_group(attribute: str = "sun_hours") -> bpy.types.ShaderNodeTree:
@@ -113,18 +113,18 @@ def study_objects(context, attribute: str):
 
 
 def make_legend(context, obs, attribute: str, max_hours: float, steps: int = 8):
-    """A legend beside the results: a strip of quads whose ``attribute`` runs from 0 to
-    ``max_hours`` (coloured by the same group), and a text label per tick."""
+    """A legend behind the results (beyond them along +Y): a strip of quads whose ``attribute`` runs from 0 to
+    ``max_hours`` (coloured by the same group), and a text label per tick (children of the
+    strip: move the strip to move the legend)."""
     for name in [o.name for o in bpy.data.objects if o.name.startswith(LEGEND)]:
         bpy.data.objects.remove(bpy.data.objects[name])
     lo = np.min([np.array(o.matrix_world) @ np.r_[c[:], 1] for o in obs for c in o.bound_box], axis=0)[:3]
     hi = np.max([np.array(o.matrix_world) @ np.r_[c[:], 1] for o in obs for c in o.bound_box], axis=0)[:3]
     width = max(float(hi[0] - lo[0]), 1.0) * 0.6
     cell = width / 32
-    x = lo[0] + np.linspace(0, width, 33)
-    y0 = lo[1] - 4 * cell
-    V = np.concatenate([np.stack([x, np.full(33, y0), np.full(33, lo[2])], 1),
-                        np.stack([x, np.full(33, y0 + 2 * cell), np.full(33, lo[2])], 1)])
+    x = np.linspace(0, width, 33)
+    V = np.concatenate([np.stack([x, np.zeros(33), np.zeros(33)], 1),
+                        np.stack([x, np.full(33, 2 * cell), np.zeros(33)], 1)])
     i = np.arange(32)
     F = np.stack([i, i + 1, 33 + i + 1, 33 + i], 1)
     me = build_mesh(LEGEND, V, np.arange(0, 4 * 32 + 1, 4), F.ravel())
@@ -135,15 +135,25 @@ def make_legend(context, obs, attribute: str, max_hours: float, steps: int = 8):
     me.materials.append(mat)
     coll = obs[0].users_collection[0] if obs[0].users_collection else context.scene.collection
     leg = bpy.data.objects.new(LEGEND, me)
+    leg.location = (lo[0], hi[1] + 4 * cell, lo[2])  # behind the results (+Y)
     coll.objects.link(leg)
+    tm = bpy.data.materials.get(f"{LEGEND} text") or bpy.data.materials.new(f"{LEGEND} text")
+    if tm.node_tree is None:  # Blender 4.x; 5.x always has a tree
+        tm.use_nodes = True
+    b = _principled(tm)
+    if b is not None:  # light text that shows on dark and light backgrounds
+        b.inputs["Base Color"].default_value = (0.95, 0.95, 0.95, 1.0)
+        b.inputs["Emission Color"].default_value = (0.95, 0.95, 0.95, 1.0)
+        b.inputs["Emission Strength"].default_value = 0.6
     for k in range(steps + 1):
         h = max_hours * k / steps
         cu = bpy.data.curves.new(f"{LEGEND} {h:g} h", "FONT")
         cu.body = f"{h:g} h"
-        cu.size = 1.2 * cell
+        cu.size = 2.0 * cell
+        cu.materials.append(tm)
         cu.align_x = "CENTER"
         t = bpy.data.objects.new(f"{LEGEND} {h:g} h", cu)
-        t.location = (lo[0] + width * k / steps, y0 - 2 * cell, lo[2])
+        t.location = (width * k / steps, 2.8 * cell, 0.0)  # beyond the strip
         t.parent = leg
         coll.objects.link(t)
     return leg

@@ -15,15 +15,16 @@ from . import Scene, Sun, compute_shadows
 from .export import write_obj, write_svg
 
 
-def sun_direction(hour: float = 15.0, latitude: float = 48.85, day_of_year: int = 172) -> np.ndarray:
-    """Direction of sunlight travel (x east, y north, z up) at a solar hour, latitude and day."""
-    decl = np.radians(23.44) * np.sin(2 * np.pi * (284 + day_of_year) / 365)
-    lat = np.radians(latitude)
-    H = np.radians(15.0 * (hour - 12.0))
-    alt = np.arcsin(np.sin(lat) * np.sin(decl) + np.cos(lat) * np.cos(decl) * np.cos(H))
-    az = np.arctan2(-np.sin(H), np.tan(decl) * np.cos(lat) - np.sin(lat) * np.cos(H))  # from north
-    to_sun = np.array([np.cos(alt) * np.sin(az), np.cos(alt) * np.cos(az), np.sin(alt)])
-    return -to_sun
+def demo_sun(hour: float = 15.0) -> np.ndarray:
+    """The demo's sun: Paris (48.85 N, 2.35 E), 21 June 2027, ``hour`` on the local clock
+    (UTC+2); the direction the light travels (x east, y north, z up)."""
+    import datetime as dt
+
+    from .study import sun_direction
+
+    tz = dt.timezone(dt.timedelta(hours=2))
+    h, m = int(hour), int(round(60 * (hour - int(hour))))
+    return sun_direction(dt.datetime(2027, 6, 21, h, m, tzinfo=tz), 48.85, 2.35)
 
 
 def demo_scene() -> tuple[np.ndarray, list[list[int]]]:
@@ -73,7 +74,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     V, F = demo_scene()
     scene = Scene.from_polygons(V, F)
-    d = sun_direction(a.hour)
+    d = demo_sun(a.hour)
     res = compute_shadows(scene, Sun(tuple(d)))
     os.makedirs(a.out, exist_ok=True)
     write_obj(os.path.join(a.out, "demo.obj"), res, title="Exact Shadows demo")

@@ -1,6 +1,9 @@
 """The README demo: a built-in scene (ground, Suzanne, primitives, a table, the sun on 21 June at
-15:00), exact shadows computed headless with the bpy wheel, then out/demo.blend and a Cycles render
-out/demo.png where lit and shadowed faces and the boundary edges are plainly visible.
+15:00 in Paris), exact shadows computed headless with the bpy wheel, then out/demo.blend and a
+Cycles render out/demo.png where lit and shadowed faces and the boundary edges are plainly visible.
+Then a sun study of the same scene (21 March 2027, 8:00 to 16:00 every 30 minutes): its results in
+out/demo_study.blend, a render coloured by hours of sun out/demo_sun_hours.png, the report
+out/demo_study.csv and the plans out/demo_study.svg and out/demo_study.dxf.
 
     python scripts/demo.py --out out        (make demo)
 """
@@ -121,14 +124,14 @@ def main(argv=None) -> int:
     import bpy
     from exact_shadows_job import load_extension
 
-    from robust_skeleton.demo import sun_direction
+    from robust_skeleton.demo import demo_sun
 
     ext = load_extension()
     from importlib import import_module
 
     job = import_module(f"{ext.__name__}.operators.job")
     bake = import_module(f"{ext.__name__}.operators.bake")
-    d = sun_direction(15.0)
+    d = demo_sun(15.0)
     build_scene(bpy, tuple(d))
     t0 = time.perf_counter()
     summary = job.run_job(
@@ -151,11 +154,66 @@ def main(argv=None) -> int:
     sc.render.image_settings.file_format = "PNG"
     t1 = time.perf_counter()
     bpy.ops.render.render(write_still=True)
-    print(f"sun direction {[round(float(x), 4) for x in d]} (21 June, 15:00, latitude 48.85)")
+    print(f"sun direction {[round(float(x), 4) for x in d]} (21 June 2027, 15:00 in Paris)")
     print(summary.text())
     print(f"job {t_job:.2f} s, render {time.perf_counter() - t1:.1f} s")
     print(f"wrote {blend}\nwrote {png}")
+    study_demo(bpy, ext, a)
     return 0
+
+
+def study_demo(bpy, ext, a):
+    """The sun study of the demo scene, its render by hours of sun, report and plans."""
+    from importlib import import_module
+
+    study = import_module(f"{ext.__name__}.operators.study")
+    sun_hours = import_module(f"{ext.__name__}.operators.sun_hours")
+    build_scene(bpy, (0.0, 0.0, -1.0))
+    out = {k: os.path.abspath(os.path.join(a.out, f"demo_study.{k}")) for k in ("csv", "svg", "dxf")}
+    opts = study.StudyOptions(date="2027-03-21", start="08:00", end="16:00", step=30, latitude=48.85,
+                              longitude=2.35, utc_offset=1.0, min_hours=2.0, **out)
+    t0 = time.perf_counter()
+    summary = study.run_study(bpy.context, opts, progress=lambda m: print(f"[exact_shadows] {m}"))
+    t_job = time.perf_counter() - t0
+    coll = bpy.data.collections["Exact Shadows"]
+    obs = [o for o in coll.objects if o.type == "MESH"]
+    mat = bpy.data.materials.new("Demo study")
+    if mat.node_tree is None:  # Blender 4.x; 5.x always has a tree
+        mat.use_nodes = True
+    for ob in obs:
+        ob.data.materials.clear()
+        ob.data.materials.append(mat)
+    hours = float(sum(study.study_steps(opts)[2]))
+    sun_hours.add_sun_hours(mat, summary.hours_name, hours)
+    # the hours' colours as they are: emitted, with no lamp (a render's own shadows would mislead)
+    nt = mat.node_tree
+    bsdf = nt.nodes["Principled BSDF"]
+    nt.links.new(nt.nodes[sun_hours.NODE].outputs["Color"], bsdf.inputs["Emission Color"])
+    bsdf.inputs["Emission Strength"].default_value = 0.5
+    bpy.data.objects["Sun"].hide_render = True
+    leg = sun_hours.make_legend(bpy.context, obs, summary.hours_name, hours)
+    leg.data.materials[0] = mat
+    bpy.context.scene.view_settings.view_transform = "Standard"
+    blend = os.path.abspath(os.path.join(a.out, "demo_study.blend"))
+    png = os.path.abspath(os.path.join(a.out, "demo_sun_hours.png"))
+    bpy.ops.wm.save_as_mainfile(filepath=blend)
+    sc = bpy.context.scene
+    sc.render.engine = "CYCLES"
+    sc.cycles.device = "CPU"
+    sc.cycles.samples = a.samples
+    sc.cycles.use_denoising = False
+    sc.render.resolution_x, sc.render.resolution_y = a.resolution
+    sc.render.resolution_percentage = 100
+    sc.render.filepath = png
+    sc.render.image_settings.file_format = "PNG"
+    t1 = time.perf_counter()
+    bpy.ops.render.render(write_still=True)
+    print(summary.text())
+    for r in summary.rows:
+        print(f"  {r.kind} {r.name}: {r.hours_area:.3f} of {r.area:.3f} m2 with >= {r.min_hours:g} h "
+              f"({100 * r.hours_share:.1f} %)")
+    print(f"study {t_job:.2f} s, render {time.perf_counter() - t1:.1f} s")
+    print("wrote " + "\nwrote ".join([blend, png] + list(out.values())))
 
 
 if __name__ == "__main__":

@@ -9,12 +9,17 @@ from __future__ import annotations
 
 import os
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from robust_skeleton import Scene, Sun, sun_study
 
 from .fuzz_judge import judge
 from .fuzz_regressions import REGRESSIONS
-from .fuzz_scenes import fuzz_scenes, resplit_scenes
+from .fuzz_scenes import SUN_DIRS, fuzz_scenes, resplit_scenes
+from .oracle import check_partition, check_shadows
 
 
 def _save(fs, why):
@@ -47,6 +52,44 @@ def test_fuzz_resplit_is_exact(fs):
     """The output of compute_shadows, split again by another light: every piece of the first run
     is partitioned again, and the flags agree with the oracle."""
     _assert_exact(fs)
+
+
+@st.composite
+def study_scenes(draw):
+    """A fuzz scene under 2 to 4 of the fuzzer's suns at once (a sun study's overlay), one of
+    them at times below the horizon."""
+    fs = draw(fuzz_scenes(max_parts=4))
+    dirs = draw(st.lists(st.sampled_from(SUN_DIRS), min_size=2, max_size=4, unique=True))
+    if draw(st.booleans()):
+        dirs = dirs + [(0.3, -0.2, 0.5)]
+    hours = draw(st.lists(st.sampled_from([0.25, 0.5, 1.0]), min_size=len(dirs), max_size=len(dirs)))
+    return fs, [tuple(float(c) for c in d) for d in dirs], hours
+
+
+@settings(max_examples=int(os.environ.get("FUZZ_STUDIES", max(5, settings().max_examples // 3))))
+@given(study_scenes())
+def test_fuzz_study_is_exact(case):
+    """The overlay of several suns: every step's flags against the oracle, the partition of every
+    input face, sun hours the sum of the steps' hours where lit."""
+    fs, dirs, hours = case
+    sc = Scene.from_polygons(fs.V, fs.F)
+    stu = sun_study(sc, [Sun(d) for d in dirs], hours)
+    probs = check_partition(sc, stu)
+    if stu.stats.get("fallback_faces"):
+        probs = probs + [("fallback", stu.stats["fallback_faces"])]
+    if probs:
+        _save(fs, f"study {dirs}: probs={probs[:5]}")
+    assert not probs, f"{fs.label} study {dirs}: partition problems {probs[:5]}"
+    for t, d in enumerate(dirs):
+        if d[2] >= 0:  # below the horizon: shadowed everywhere, by definition
+            assert not stu.lit[:, t].any()
+            continue
+        n, bad, where = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, stu.step(t), ("sun", d),
+                                      n_per_face=3, per_area=20)
+        if bad:
+            _save(fs, f"study {dirs}, step {t}: bad={bad}/{n} faces={where[:10].tolist()}")
+        assert bad == 0, f"{fs.label} study {dirs}, step {t} ({d}): {bad} of {n} samples wrong"
+    assert np.allclose(stu.sun_hours, stu.lit.astype(float) @ np.asarray(hours))
 
 
 @pytest.mark.parametrize("why,fs", REGRESSIONS, ids=[f"r{i}" for i in range(len(REGRESSIONS))])
