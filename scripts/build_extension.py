@@ -138,7 +138,14 @@ def main(argv=None) -> int:
     if a.wheels:
         wdir = tempfile.mkdtemp(prefix="exact_shadows_wheels_")
         per = download_wheels(wdir, a.platforms.split(","), a.pythons.split(","))
-        allw = sorted({w for ws in per.values() for w in ws})
+        # one copy of each wheel: a pure-Python wheel serves every platform and Python
+        by_name = {os.path.basename(w): w for ws in per.values() for w in ws}
+        # a macOS universal2 wheel serves both Macs: a Mac-only wheel of the same package and
+        # Python beside it would put two copies in one zip
+        uni = {tuple(n.split("-")[:3]) for n in by_name if "universal2" in n}
+        by_name = {n: w for n, w in by_name.items() if "macosx" not in n or "universal2" in n
+                   or tuple(n.split("-")[:3]) not in uni}
+        allw = [by_name[n] for n in sorted(by_name)]
         for plat, ws in per.items():
             print(f"{plat}: Python {', '.join(python_versions(ws))}: " + ", ".join(map(os.path.basename, ws)))
         src = stage(allw, sorted(per))

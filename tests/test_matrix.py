@@ -63,6 +63,8 @@ def test_pythons_exist_and_differ():
 
 
 def test_four_zips_bundle_both_pythons_and_no_numpy(zips):
+    """Each platform's zip holds the cp311 and cp313 wheels of the compiled packages and one
+    wheel of each pure-Python one, no numpy, and a manifest listing them all."""
     assert sorted(zips) == sorted(f"exact_shadows-0.1.0-{p}.zip" for p in PLATFORMS)
     be = _blender_ext()
     for name, path in zips.items():
@@ -72,10 +74,16 @@ def test_four_zips_bundle_both_pythons_and_no_numpy(zips):
             manifest = z.read("blender_manifest.toml").decode()
         wheels = [n for n in names if n.startswith("wheels/") and n.endswith(".whl")]
         assert not any("numpy" in n for n in names), name
-        for pkg in ("embreex", "manifold3d"):
-            tags = sorted(w.split("-")[2] for w in wheels if os.path.basename(w).startswith(pkg + "-"))
+        for pkg in ("embreex", "manifold3d", "ezdxf", "fonttools"):  # compiled: one per Python
+            tags = sorted(os.path.basename(w).split("-")[2] for w in wheels
+                          if os.path.basename(w).startswith(pkg + "-"))
             assert tags == ["cp311", "cp313"], (name, pkg, tags)
-        assert all(PLATFORMS[plat] in w for w in wheels), (name, wheels)
+        for pkg in ("astral", "pyparsing", "typing_extensions"):  # pure Python: one for both
+            assert len([w for w in wheels if os.path.basename(w).startswith(pkg + "-")
+                        and w.endswith("-py3-none-any.whl")]) == 1, (name, pkg, wheels)
+        compiled = [w for w in wheels if not w.endswith("-none-any.whl")]
+        assert all(PLATFORMS[plat] in w or (plat.startswith("macos") and "universal2" in w)
+                   for w in compiled), (name, compiled)
         assert f'platforms = ["{plat.replace("_", "-")}"]' in manifest, manifest
         # what Blender itself derives from the wheels when it installs the zip
         assert be.python_versions(wheels) == ["3.11", "3.13"], name
@@ -96,9 +104,11 @@ def test_linux_zip_installs_and_computes_in_each_blender(zips, py, tmp_path):
     facts = json.loads(next(ln for ln in r.stdout.splitlines() if ln.startswith("ZIPCHECK "))[9:])
     user = facts["user_resources"]
     assert facts["installed_at"].startswith(os.path.join(user, "extensions", "user_default", "exact_shadows"))
-    for lib in ("embreex", "manifold3d"):
+    for lib in ("embreex", "manifold3d", "astral", "ezdxf"):
         assert facts[lib].startswith(facts["wheels_dir"]), (lib, facts[lib])
         assert f"python{facts['python']}" in facts[lib]
+    # a sun study through the CLI command, with its DXF (ezdxf) and SVG plans
+    assert facts["study_ok"] == 0 and facts["study_files"] == [True, True, True], facts
     assert facts["sun_checked"] > 500 and facts["sun_bad"] == 0, facts
     assert facts["lamp_objects"] == 4 and facts["lamp_checked"] > 500 and facts["lamp_bad"] == 0, facts
     assert facts["cli_handle"] and facts["cli_ok"] == 0 and facts["cli_bad"] == 1 and facts["cli_saved"]

@@ -19,10 +19,11 @@ sys.path.insert(0, ROOT)
 
 
 class _OnlyBundled:
-    """Import embreex and manifold3d only from the extension's installed wheels, as in a real
-    Blender, which has neither: the copies in this venv (there for the core tests) stay unseen."""
+    """Import the bundled packages only from the extension's installed wheels, as in a real
+    Blender, which has none of them: the copies in this venv (there for the core tests) stay
+    unseen."""
 
-    names = ("embreex", "manifold3d")
+    names = ("embreex", "manifold3d", "astral", "ezdxf", "fontTools", "pyparsing")
 
     def find_spec(self, fullname, path=None, target=None):
         if fullname.partition(".")[0] not in self.names or path is not None:
@@ -84,10 +85,18 @@ def main() -> dict:
         bpy.ops.wm.save_as_mainfile(filepath=os.path.join(work, "scene.blend"), copy=True)
         rc_ok = cli.execute(["--light", "Sun", "--output", out_blend])
         rc_bad = cli.execute(["--light", "Nope", "--output", out_blend])
+        # a sun study (astral's sun positions) with its report and plans (ezdxf writes the DXF)
+        build_scene()
+        files = [os.path.join(work, f"study.{k}") for k in ("csv", "dxf", "svg")]
+        rc_study = cli.execute(["study", "--date", "2027-03-21", "--step", "120", "--latitude", "51.5",
+                                "--longitude", "-0.13", "--csv", files[0], "--dxf", files[1],
+                                "--svg", files[2]])
         kinds = (DeprecationWarning, PendingDeprecationWarning, FutureWarning)
         caught.extend(f"{x.category.__name__}: {x.message} ({x.filename}:{x.lineno})" for x in w
                       if issubclass(x.category, kinds))
+    import astral
     import embreex
+    import ezdxf
     import manifold3d
 
     local = os.path.join(os.environ["BLENDER_USER_RESOURCES"], "extensions", ".local")
@@ -95,6 +104,8 @@ def main() -> dict:
         blender=bpy.app.version_string, python="{}.{}".format(*sys.version_info[:2]), numpy=np.__version__,
         installed_at=mod.__file__, user_resources=os.environ["BLENDER_USER_RESOURCES"],
         embreex=embreex.__file__, manifold3d=manifold3d.__file__, wheels_dir=local,
+        astral=astral.__file__, ezdxf=ezdxf.__file__, study_ok=rc_study,
+        study_files=[os.path.exists(f) for f in files],
         sun_checked=n1, sun_bad=bad1, lamp_checked=n2, lamp_bad=bad2, lamp_objects=len(lamp_objs),
         faces_out=faces_out, area=area,
         cli_ok=rc_ok, cli_bad=rc_bad, cli_saved=os.path.exists(out_blend), warnings=caught,
