@@ -159,17 +159,19 @@ def main(argv):
     rows = [r for r in rows if r["light"] != "study"]
     phases = ["setup", "intersections", "silhouettes", "nodes", "arcs", "split", "classify", "merge",
               "check", "output"]
-    print("| scene | light | faces | silh. edges | nodes | arcs | faces out | "
-          + " | ".join(phases) + " | total s | peak MB | Embree floor s | ratio |")
-    print("|" + "---|" * (11 + len(phases)))
+    if rows:
+        print("| scene | light | faces | silh. edges | nodes | arcs | faces out | "
+              + " | ".join(phases) + " | total s | peak MB | Embree floor s | ratio |")
+        print("|" + "---|" * (11 + len(phases)))
     for r in rows:
         ph = " | ".join(f"{r['phases'].get(p, 0):.2f}" for p in phases)
         print(f"| {r['scene']} | {r['light']} | {r['faces']} | {r['sil']} | {r['nodes']} | {r['arcs']} | "
               f"{r['out']} | {ph} | {r['total']:.2f} | {r['peak_mb']:.0f} | {r['floor']:.3f} | "
               f"{r['total'] / r['floor']:.0f}x |")
     # what came out, to compare runs of different code: counts, lit area, a hash of the arrays
-    print("\n| scene | light | faces out | lit faces | lit area | total area | output digest |")
-    print("|---|---|---|---|---|---|---|")
+    if rows:
+        print("\n| scene | light | faces out | lit faces | lit area | total area | output digest |")
+        print("|---|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['scene']} | {r['light']} | {r['out']} | {r['lit_faces']} | {r['lit_area']:.6f} | "
               f"{r['area']:.6f} | {r['digest']} |")
