@@ -113,11 +113,22 @@ def prepare(context, opts: Options, progress=print) -> Prepared:
     """Find the light, read and check the scene. Changes nothing."""
     t0 = time.perf_counter()
     light_ob, light = find_light(context, opts.light)
+    check_options(opts)
+    progress(f"light '{light_ob.name}': {light}")
+    return Prepared(opts, light_ob, light, *read_checked(context, opts, progress), t0)
+
+
+def check_options(opts) -> None:
+    """The settings every job shares: eps, targets and output."""
     if opts.eps < 0:
         raise JobError(f"eps must be positive or 0 (automatic), got {opts.eps}")
     if opts.targets not in {"VISIBLE", "SELECTED", "ALL"} or opts.output not in {"NEW", "REPLACE"}:
         raise JobError(f"unknown targets '{opts.targets}' or output '{opts.output}'")
-    progress(f"light '{light_ob.name}': {light}")
+
+
+def read_checked(context, opts, progress=print):
+    """Read the scene for ``opts.targets`` and check it (and REPLACE's mesh-only rule): the
+    concatenated arrays of :func:`concat`. Changes nothing."""
     items = read_scene(context, opts.targets, progress)
     check_items(items)
     if opts.output == "REPLACE":
@@ -126,8 +137,7 @@ def prepare(context, opts: Options, progress=print) -> Prepared:
             raise JobError(
                 f"REPLACE works on mesh objects only; '{bad[0]}' is not a mesh (use output NEW)"
             )
-    used, V, off, cv, vo, fo, co = concat(items)
-    return Prepared(opts, light_ob, light, used, V, off, cv, vo, fo, co, t0)
+    return concat(items)
 
 
 def compute(prep: Prepared, progress=print, core_progress=None):

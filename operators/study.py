@@ -24,8 +24,8 @@ from ..robust_skeleton.reports import (
     write_plans_svg,
     write_report_csv,
 )
-from .adapter import JobError, check_items, concat, read_scene, write_results
-from .job import _locate, _unique_name, place_results
+from .adapter import JobError, write_results
+from .job import _locate, _unique_name, check_options, place_results, read_checked
 
 
 @dataclass
@@ -135,18 +135,9 @@ def prepare_study(context, opts: StudyOptions, progress=print) -> StudyPrepared:
     """Check the settings, read and check the scene. Changes nothing."""
     t0 = time.perf_counter()
     times, suns, hours, labels = study_steps(opts)
-    if opts.eps < 0:
-        raise JobError(f"eps must be positive or 0 (automatic), got {opts.eps}")
-    if opts.targets not in {"VISIBLE", "SELECTED", "ALL"} or opts.output not in {"NEW", "REPLACE"}:
-        raise JobError(f"unknown targets '{opts.targets}' or output '{opts.output}'")
+    check_options(opts)
     progress(f"study: {len(times)} steps from {times[0].isoformat()} to {times[-1].isoformat()}")
-    items = read_scene(context, opts.targets, progress)
-    check_items(items)
-    if opts.output == "REPLACE":
-        bad = [it.source.name for it in items if it.target and it.source.type != "MESH"]
-        if bad:
-            raise JobError(f"REPLACE works on mesh objects only; '{bad[0]}' is not a mesh (use output NEW)")
-    used, V, off, cv, vo, fo, co = concat(items)
+    used, V, off, cv, vo, fo, co = read_checked(context, opts, progress)
     return StudyPrepared(opts, times, suns, hours, labels, used, V, off, cv, vo, fo, co, t0)
 
 

@@ -115,6 +115,20 @@ def style_results(bpy, bake):
         coll.objects.link(cob)
 
 
+def render(bpy, a, png):
+    """A Cycles render on the CPU of the scene's camera into ``png``."""
+    sc = bpy.context.scene
+    sc.render.engine = "CYCLES"
+    sc.cycles.device = "CPU"
+    sc.cycles.samples = a.samples
+    sc.cycles.use_denoising = False
+    sc.render.resolution_x, sc.render.resolution_y = a.resolution
+    sc.render.resolution_percentage = 100
+    sc.render.filepath = png
+    sc.render.image_settings.file_format = "PNG"
+    bpy.ops.render.render(write_still=True)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="out")
@@ -143,17 +157,8 @@ def main(argv=None) -> int:
     blend = os.path.abspath(os.path.join(a.out, "demo.blend"))
     png = os.path.abspath(os.path.join(a.out, "demo.png"))
     bpy.ops.wm.save_as_mainfile(filepath=blend)
-    sc = bpy.context.scene
-    sc.render.engine = "CYCLES"
-    sc.cycles.device = "CPU"
-    sc.cycles.samples = a.samples
-    sc.cycles.use_denoising = False
-    sc.render.resolution_x, sc.render.resolution_y = a.resolution
-    sc.render.resolution_percentage = 100
-    sc.render.filepath = png
-    sc.render.image_settings.file_format = "PNG"
     t1 = time.perf_counter()
-    bpy.ops.render.render(write_still=True)
+    render(bpy, a, png)
     print(f"sun direction {[round(float(x), 4) for x in d]} (21 June 2027, 15:00 in Paris)")
     print(summary.text())
     print(f"job {t_job:.2f} s, render {time.perf_counter() - t1:.1f} s")
@@ -197,17 +202,8 @@ def study_demo(bpy, ext, a):
     blend = os.path.abspath(os.path.join(a.out, "demo_study.blend"))
     png = os.path.abspath(os.path.join(a.out, "demo_sun_hours.png"))
     bpy.ops.wm.save_as_mainfile(filepath=blend)
-    sc = bpy.context.scene
-    sc.render.engine = "CYCLES"
-    sc.cycles.device = "CPU"
-    sc.cycles.samples = a.samples
-    sc.cycles.use_denoising = False
-    sc.render.resolution_x, sc.render.resolution_y = a.resolution
-    sc.render.resolution_percentage = 100
-    sc.render.filepath = png
-    sc.render.image_settings.file_format = "PNG"
     t1 = time.perf_counter()
-    bpy.ops.render.render(write_still=True)
+    render(bpy, a, png)
     print(summary.text())
     for r in summary.rows:
         print(f"  {r.kind} {r.name}: {r.hours_area:.3f} of {r.area:.3f} m2 with >= {r.min_hours:g} h "
