@@ -341,12 +341,13 @@ def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, 
                        np.r_[r.vids, whole_vids], np.r_[r.cycle, np.full(len(whole), -1)])
 
     # neighbour pairs: of every piece (own pieces, and whole faces), mapped to the classified
-    # cells (a sliver cell stands for its donor)
+    # cells; a sliver cell has none (its donor lies across the segment: a pair would cross-check
+    # the donor against what lies beyond the sliver)
     a, b = region_neighbours(scene, eps, sides, segs, with_whole(_subset(regions, own)), verts)
     idx = np.full(n_cells, -1)
     idx[solo] = np.arange(len(solo))
     stand = np.where(donor >= 0, donor, np.arange(n_cells))
-    to_sub = np.r_[idx[stand[cell]], len(solo) + np.arange(len(whole))]
+    to_sub = np.r_[idx[cell], len(solo) + np.arange(len(whole))]
     sa, sb = to_sub[a], to_sub[b]
     keep = (sa != sb) & (sa >= 0) & (sb >= 0)
     nbrs = G.unique_pairs(np.minimum(sa, sb)[keep], np.maximum(sa, sb)[keep])

@@ -258,11 +258,13 @@ def build_skeleton(
     # faces seen edge-on: their boundaries are the light rays through the points where
     # silhouette edges cross their planes (the light + E + E candidates with one of their edges)
     eo = _edge_on_segments(scene, light, eps, iel, sil, ce, ct, c_other, (arc_edge, t0, t1, back_face < 0))
+    mg = _merged_crossings(scene, light, eps, sil, node_edge, node_t, node_point, (ce, ct, c_other),
+                           arc_nodes, back_face < 0)
     # i-edges always block: they are boundaries on both of their faces (seed 6.2.2)
     segs = Segments(
-        np.concatenate([seg.face, eo.face, iel.edge_faces[:, 0], iel.edge_faces[:, 1]]),
-        np.concatenate([seg.p0, eo.p0, iel.edge_p0, iel.edge_p0]),
-        np.concatenate([seg.p1, eo.p1, iel.edge_p1, iel.edge_p1]),
+        np.concatenate([seg.face, mg.face, eo.face, iel.edge_faces[:, 0], iel.edge_faces[:, 1]]),
+        np.concatenate([seg.p0, mg.p0, eo.p0, iel.edge_p0, iel.edge_p0]),
+        np.concatenate([seg.p1, mg.p1, eo.p1, iel.edge_p1, iel.edge_p1]),
     )
     # one copy of each: a face met at an edge or corner receives an arc both as a coincident
     # receiver and from the spill across that edge, the same projection twice
@@ -536,6 +538,63 @@ def _free_offset(light, M, u, occ, delta):
     t = light.travel(M)
     m = U.normalize(np.cross(t, u))
     return M - (occ[:, None] * delta) * m
+
+
+def _merged_crossings(scene: Scene, light, eps: float, sil, node_edge, node_t, node_point, crossings,
+                      arc_nodes, arc_lit) -> Segments:
+    """The shadows of the bits of lit arcs that the node merge hid. A silhouette edge crossing
+    another edge e, seen from the light, at less than eps from a node, merges into that node,
+    so the arc next to it starts at the node and its one receiver is the face beyond the
+    crossing; the bit between node and crossing shadows the face on this side of e. That bit is
+    shorter than eps along the silhouette, but a receiver seen at a grazing angle (or far from
+    a lamp) stretches it to several eps, enough to leave the shadow's outline open there (the
+    curve then cuts nothing, and the face keeps one state on both sides of it). Each such bit
+    is projected along the light onto the planes of e's faces lying beyond it (the split clips
+    it to its face): the part of the outline that the merge dropped."""
+    V, E = scene.vertices, scene.edges
+    ce, ct, other = crossings
+    z = np.zeros(0, dtype=np.int64)
+    empty = Segments(z, np.zeros((0, 3)), np.zeros((0, 3)))
+    if not len(ce) or not len(node_edge):
+        return empty
+    # the node each crossing merged into: the nearest along its edge (nodes sorted by edge, t)
+    key = node_edge * 4.0 + node_t
+    q = ce * 4.0 + ct
+    j = np.clip(np.searchsorted(key, q), 1, len(key) - 1)
+    j = np.where((node_edge[j - 1] == ce) & ((node_edge[j] != ce) | (q - key[j - 1] < key[j] - q)), j - 1, j)
+    lens = np.linalg.norm(V[E[sil[ce], 1]] - V[E[sil[ce], 0]], axis=1)
+    gap = (ct - node_t[j]) * lens
+    # the arc on the crossing's side of its node, lit
+    start_arc = np.full(len(node_edge), -1)
+    end_arc = np.full(len(node_edge), -1)
+    start_arc[arc_nodes[:, 0]] = np.arange(len(arc_nodes))
+    end_arc[arc_nodes[:, 1]] = np.arange(len(arc_nodes))
+    arc = np.where(gap > 0, start_arc[j], end_arc[j])
+    ok = (node_edge[j] == ce) & (np.abs(gap) > Tolerances(eps).min_segment / 4) & (other >= 0) & (arc >= 0)
+    ok[ok] &= arc_lit[arc[ok]]
+    idx = np.flatnonzero(ok)
+    if not idx.size:
+        return empty
+    # the faces of each crossed edge (every copy of its welded edge)
+    cw = scene.welded_edge[scene.corner_edge]
+    order = np.argsort(cw, kind="stable")
+    sw = cw[order]
+    we = scene.welded_edge[other[idx]]
+    lo = np.searchsorted(sw, we, side="left")
+    cnt = np.where(we >= 0, np.searchsorted(sw, we, side="right") - lo, 0)
+    r = np.repeat(idx, cnt)
+    f = scene.corner_face[order[np.repeat(lo, cnt) + G.ragged_arange(cnt)]]
+    keep = ~scene.degenerate_face[f]
+    r, f = r[keep], f[keep]
+    A, B = V[E[sil[ce[r]], 0]], V[E[sil[ce[r]], 1]]
+    P0 = node_point[j[r]]
+    P1 = A + (B - A) * ct[r, None]
+    X0, ok0 = _project_to_face(scene, light, P0, f)
+    X1, ok1 = _project_to_face(scene, light, P1, f)
+    # the face must lie beyond the bit, away from the light
+    ahead = (U.rowdot(X0 - P0, light.travel(P0)) > 0) & (U.rowdot(X1 - P1, light.travel(P1)) > 0)
+    good = ok0 & ok1 & ahead & (np.linalg.norm(X1 - X0, axis=1) > Tolerances(eps).min_segment)
+    return Segments(f[good], X0[good], X1[good])
 
 
 def _project_to_face(scene: Scene, light, P: np.ndarray, face: np.ndarray):

@@ -9,7 +9,8 @@ What it builds (each drawn at random, combined at random):
 - slabs on posts, stairs, houses with gabled roofs (pentagonal gable walls);
 - concave L- and U-shaped n-gons, flat or extruded;
 then, at random, the whole scene as a triangle soup, with random windings, or triangulated.
-Lights: suns along small integer vectors, point lamps on lattice and half-lattice points, some of
+Lights: suns along small integer vectors (some grazing the walls, some turned by a few eps off
+the lattice), point lamps on lattice and half-lattice points, some of
 them in the plane of a face or on the line of an edge.
 """
 
@@ -24,6 +25,9 @@ from .scenes import Builder
 
 SUN_DIRS = [(1, 1, -1), (1, 0, -1), (2, 1, -1), (0, 0, -1), (1, 2, -2), (-1, 1, -1), (0, 1, -1),
             (1, -2, -1), (2, 2, -1), (1, 1, -2), (-2, 1, -2), (1, 0, -2), (3, 1, -1), (1, 1, -3)]
+
+# suns that graze the lattice's walls (|cos| 0.1-0.2 on one wall direction)
+GRAZING_DIRS = [(1, 8, -6), (8, 1, -6), (-1, 6, -3), (5, 1, -2)]
 
 
 def half(lo: int, hi: int):
@@ -174,7 +178,13 @@ def _ngon(b: Builder, draw):
 def lights(draw, V: np.ndarray, F: list):
     kind = draw(st.sampled_from(["sun", "sun", "point"]))
     if kind == "sun":
-        return ("sun", tuple(float(c) for c in draw(st.sampled_from(SUN_DIRS))))
+        d = np.array(draw(st.sampled_from(SUN_DIRS + GRAZING_DIRS)), dtype=np.float64)
+        # near-lattice suns: turned by a few eps per unit of distance, so that shadows miss the
+        # lattice's edges and corners by a few eps instead of meeting them exactly
+        k = draw(st.sampled_from([0, 0, 1, -1, 3, -3, 10]))
+        if k:
+            d[draw(st.integers(0, 2))] += k * 2e-5 * np.linalg.norm(d)
+        return ("sun", tuple(float(c) for c in d))
     how = draw(st.sampled_from(["lattice", "face_plane", "edge_line"]))
     if how == "lattice":
         p = (draw(half(-4, 4)), draw(half(-4, 4)), draw(half(2, 6)))
