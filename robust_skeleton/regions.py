@@ -406,6 +406,14 @@ def merge_equal(arr: Arrangement, graph: Graph, verts, cyc: Cycles, regions: Reg
         d = np.all(ks[1:] == ks[:-1], axis=1)
         dup[cyc2.cyc_face[ks[1:][d, 0]]] = True
     ok_face = (nneg <= 1) & ~dup
+    # a pinched cycle's pieces (split_pinched) are classified one by one; where they disagree,
+    # the cycle has no one state, and its face keeps its pieces
+    sv = lit_r[split_reg].astype(int)
+    hi = np.full(len(cyc.cyc_area), -1)
+    lo = np.full(len(cyc.cyc_area), np.iinfo(np.int64).max)
+    np.maximum.at(hi, regions.cycle[split_reg], sv)
+    np.minimum.at(lo, regions.cycle[split_reg], sv)
+    ok_face[cyc.cyc_face[(hi >= 0) & (lo != hi)]] = False
     # states of merged cycles: any of their half-edges' original left state
     st2 = np.full(len(cyc2.cyc_area), -1)
     # map new half-edges to old ones through (face, u, v) keys

@@ -86,3 +86,15 @@ class Builder:
 
     def arrays(self):
         return np.array(self.V, dtype=np.float64), self.F
+
+
+def city_block(nx: int = 12, ny: int = 12, seed: int = 0):
+    """The benchmark's city (bench/scenes.py) at nx x ny: a ground of unit quads, and a box of
+    1.5 x 1.5 and a random whole height from 1 to 5 on every 2 x 2 lot. (vertices, polygons)."""
+    rng = np.random.default_rng(seed)
+    b = Builder().grid(-nx, -ny, nx, ny, 2 * nx, 2 * ny)
+    for i in range(nx):
+        for j in range(ny):
+            x0, y0 = -nx + 2 * i + 0.25, -ny + 2 * j + 0.25
+            b.box((x0, y0, 0.0), (x0 + 1.5, y0 + 1.5, float(rng.integers(1, 6))))
+    return b.arrays()

@@ -307,3 +307,23 @@ def test_bre_garden_against_dense_sampling():
     sampled = float(np.mean(h >= 2.0 - 1e-9))
     assert 0.05 < row.hours_share < 0.95  # the scene is a real test: part passes, part fails
     assert abs(row.hours_share - sampled) < 0.01, (row.hours_share, sampled)
+
+
+def test_city_block_day_is_exact():
+    """The benchmark's city on a 12 x 12 block, nine steps of a London day (21 March, 8:00 to
+    16:00 every hour): roof edges of successive steps shadow the walls along lines a few eps
+    apart, and the overlay's pieces there are pinched cycles split in two. Pieces of one cycle
+    that get different states must not merge into one (the 12:00 step had a lit part of a south
+    wall shadowed). Every step's flags against the oracle."""
+    from .scenes import city_block
+
+    V, F = city_block()
+    sc = Scene.from_polygons(V, F)
+    times, _ = study_times(dt.date(2027, 3, 21), dt.time(8), dt.time(16), 60, 0.0)
+    suns = [Sun(tuple(sun_direction(t, 51.5, -0.13))) for t in times]
+    st = sun_study(sc, suns, [1.0] * len(suns))
+    assert not check_partition(sc, st.step(4), n_pts=6)
+    for t in (3, 4, 5):  # the steps where the pinched pieces were wrong (11:00, 12:00, 13:00)
+        n, bad, where = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, st.step(t),
+                                      ("sun", suns[t].direction), n_per_face=2, seed=t)
+        assert n > 14000 and bad == 0, (t, n, bad, sorted(set(st.source_face[where].tolist())))
