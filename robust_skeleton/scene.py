@@ -189,6 +189,22 @@ class Scene:
         E = np.stack([uk // (len(self.vertices) + 1), uk % (len(self.vertices) + 1)], axis=1)
         return E, inv.ravel(), uk
 
+    @cached_property
+    def _corners_by_welded_edge(self) -> tuple[np.ndarray, np.ndarray]:
+        cw = self.welded_edge[self.corner_edge]
+        order = np.argsort(cw, kind="stable")
+        return cw[order], order
+
+    def faces_on_welded_edges(self, we: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every face using each of the welded edges ``we`` (-1: none): (index into we, face),
+        grouped by that index."""
+        sw, order = self._corners_by_welded_edge
+        we = np.asarray(we, dtype=np.int64)
+        lo = np.searchsorted(sw, we, side="left")
+        cnt = np.where(we >= 0, np.searchsorted(sw, we, side="right") - lo, 0)
+        corners = order[np.repeat(lo, cnt) + G.ragged_arange(cnt)]
+        return np.repeat(np.arange(len(we)), cnt), self.corner_face[corners]
+
     def edge_between(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Edge id joining vertices a and b (row by row), -1 where no face has that edge."""
         nv = len(self.vertices) + 1

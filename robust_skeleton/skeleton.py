@@ -489,9 +489,6 @@ def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Seg
     cos = np.abs(U.rowdot(scene.face_normals[f], light.travel(0.5 * (P0 + P1))))
     R = Tolerances(eps).receiver_reach(cos)
     new_f, new_a, new_b = [], [], []
-    cw = scene.welded_edge[scene.corner_edge]
-    order = np.argsort(cw, kind="stable")
-    sw = cw[order]
     for X in (seg.p0, seg.p1):
         d = X - o[f]
         q = np.stack([U.rowdot(d, ax[f]), U.rowdot(d, ay[f])], axis=1)
@@ -505,15 +502,9 @@ def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Seg
         dist = np.linalg.norm(q[rep] - (a + ab * t[:, None]), axis=1)
         near = dist < R[rep]
         rs, cs = rep[near], c[near]
-        we = scene.welded_edge[scene.corner_edge[cs]]
-        okw = we >= 0
-        rs, we = rs[okw], we[okw]
         # faces on those welded edges
-        lo = np.searchsorted(sw, we, side="left")
-        hi = np.searchsorted(sw, we, side="right")
-        cnt = hi - lo
-        r2 = np.repeat(rs, cnt)
-        g = scene.corner_face[order[np.repeat(lo, cnt) + G.ragged_arange(cnt)]]
+        i, g = scene.faces_on_welded_edges(scene.welded_edge[scene.corner_edge[cs]])
+        r2 = rs[i]
         keep = (g != f[r2]) & ~scene.degenerate_face[g]
         new_f.append(g[keep])
         new_a.append(P0[r2[keep]])
@@ -576,14 +567,8 @@ def _merged_crossings(scene: Scene, light, eps: float, sil, node_edge, node_t, n
     if not idx.size:
         return empty
     # the faces of each crossed edge (every copy of its welded edge)
-    cw = scene.welded_edge[scene.corner_edge]
-    order = np.argsort(cw, kind="stable")
-    sw = cw[order]
-    we = scene.welded_edge[other[idx]]
-    lo = np.searchsorted(sw, we, side="left")
-    cnt = np.where(we >= 0, np.searchsorted(sw, we, side="right") - lo, 0)
-    r = np.repeat(idx, cnt)
-    f = scene.corner_face[order[np.repeat(lo, cnt) + G.ragged_arange(cnt)]]
+    i, f = scene.faces_on_welded_edges(scene.welded_edge[other[idx]])
+    r = idx[i]
     keep = ~scene.degenerate_face[f]
     r, f = r[keep], f[keep]
     A, B = V[E[sil[ce[r]], 0]], V[E[sil[ce[r]], 1]]
