@@ -144,6 +144,7 @@ class Tracer:
         ok &= (tr.graze_t[ev] > tmin[r] + self.eps) & (tr.graze_t[ev] < tmax[r] - self.eps)
         if ignore is not None:
             ok &= (self.tri_face[t1] != ignore[r]) & (self.tri_face[t2] != ignore[r])
+            ok &= ~self.in_plane_of(t1, ignore[r]) & ~self.in_plane_of(np.maximum(t2, 0), ignore[r])
         r, t1, t2, k = r[ok], t1[ok], t2[ok], k[ok]
         cls, _ = P.classify_stab(O[r], D[r], self.tri_v[t2], self.tri_real[t2], self.eps)
         T1 = self.tri_v[t1]
@@ -165,6 +166,15 @@ class Tracer:
         if self._grid is None:
             self._grid = _TriangleGrid(self.tri_v, self.tri_ids, self.eps)
         return self._grid
+
+    def in_plane_of(self, tri: np.ndarray, face: np.ndarray) -> np.ndarray:
+        """Whether each triangle lies in the plane of the paired face (every corner within
+        ``Tolerances.coplanar``). A ray leaving a face meets that plane only where it starts, so
+        nothing in it can block the ray: a window's ray is not blocked by the wall it lies on,
+        even when the light sees both edge-on and the ray runs along the wall."""
+        n = self.scene.face_normals[face]
+        h = np.einsum("mkj,mj->mk", self.tri_v[tri] - self.scene.face_centroid[face][:, None, :], n)
+        return np.abs(h).max(axis=1) <= Tolerances(self.eps).coplanar
 
     def _cast(self, O: np.ndarray, D: np.ndarray, tmax: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One Embree INTERSECT batch: (triangle id or -1, t)."""
@@ -230,6 +240,8 @@ class Tracer:
             if ignore is not None:
                 hf = self.tri_face[tri]
                 own = (group[hf] if group is not None else hf) == ignore[active_h]
+                if group is None:
+                    own |= self.in_plane_of(tri, ignore[active_h])
                 cls = np.where(own, P.MISS, cls)
             full = cls == P.FULL
             solid_face[active_h[full]] = self.tri_face[tri[full]]
@@ -306,6 +318,8 @@ class Tracer:
         if ignore is not None:
             f = self.tri_face[tri]
             keep = (group[f] if group is not None else f) != ignore[ray]
+            if group is None:
+                keep &= ~self.in_plane_of(tri, ignore[ray])
             ray, tri = ray[keep], tri[keep]
         T = self.tri_v[tri]
         # the triangle must be met on the part of the ray that is traced: where the line crosses

@@ -258,8 +258,8 @@ def build_skeleton(
     # faces seen edge-on: their boundaries are the light rays through the points where
     # silhouette edges cross their planes (the light + E + E candidates with one of their edges)
     eo = _edge_on_segments(scene, light, eps, iel, sil, ce, ct, c_other, (arc_edge, t0, t1, back_face < 0))
-    mg = _merged_crossings(scene, light, eps, sil, node_edge, node_t, node_point, (ce, ct, c_other),
-                           arc_nodes, back_face < 0)
+    mg = _merged_crossings(scene, light, eps, tracer, sil, occ, node_edge, node_t, node_point,
+                           (ce, ct, c_other), arc_nodes, back_face < 0)
     # i-edges always block: they are boundaries on both of their faces (seed 6.2.2)
     segs = Segments(
         np.concatenate([seg.face, mg.face, eo.face, iel.edge_faces[:, 0], iel.edge_faces[:, 1]]),
@@ -367,26 +367,11 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
     lit = back.solid_face < 0
     fwd_idx = np.flatnonzero(lit)
     Of = O[fwd_idx]
-    fw = tracer.trace(Of, light.travel(Of), 0.0, np.inf)
+    rec, rec_face, end_face = _receivers(tracer, light, Of)
     end_b = np.full(len(a0), -1, dtype=np.int64)
-    end_b[fwd_idx] = fw.solid_face
-    # receivers of each lit arc: its end blocker and every face grazed before it, with every
-    # other face met at the same point (coincident and overlapping faces)
-    hit = np.flatnonzero(fw.solid_face >= 0)
-    ev_r = np.concatenate([hit, fw.graze_ray])
-    ev_t = np.concatenate([fw.solid_t[hit], fw.graze_t])
-    ei, ef = tracer.faces_at(Of, light.travel(Of), ev_r, ev_t)
-    rec_arc = [fwd_idx[hit], fwd_idx[fw.graze_ray], fwd_idx[ev_r[ei]]]
-    rec_face = [fw.solid_face[hit], fw.graze_face, ef]
-    nsol = len(rec_arc[0])
-    rec_arc = np.concatenate(rec_arc)
-    rec_face = np.concatenate(rec_face)
-    # one segment per (arc, face); the middle ray's end blocker first
-    key = rec_arc * (scene.n_faces + 1) + rec_face
-    _, first = np.unique(key, return_index=True)
-    first = np.sort(first)
-    rec_arc, rec_face = rec_arc[first], rec_face[first]
-    nsol = int((first < nsol).sum())
+    end_b[fwd_idx] = end_face
+    rec_arc = fwd_idx[rec]
+    nsol = int((end_face >= 0).sum())
     P0 = A[rec_arc] + (B - A)[rec_arc] * t0[rec_arc, None]
     P1 = A[rec_arc] + (B - A)[rec_arc] * t1[rec_arc, None]
     X0, ok0 = _project_to_face(scene, light, P0, rec_face)
@@ -399,6 +384,24 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
     ep[rec_arc[:nsol][okk], 0] = X0[:nsol][okk]
     ep[rec_arc[:nsol][okk], 1] = X1[:nsol][okk]
     return arc_edge, arc_nodes, t0, t1, back.solid_face, end_b, ep, seg
+
+
+def _receivers(tracer: Tracer, light, O: np.ndarray):
+    """Receivers of the lines from points O along the light: each line's end blocker and every
+    face grazed before it, with every other face met at the same point (coincident and
+    overlapping faces). Returns (line, face) pairs, one per pair, each line's end blocker first
+    (those come first, in line order), and the end blocker per line (-1: none)."""
+    fw = tracer.trace(O, light.travel(O), 0.0, np.inf)
+    hit = np.flatnonzero(fw.solid_face >= 0)
+    ev_r = np.concatenate([hit, fw.graze_ray])
+    ev_t = np.concatenate([fw.solid_t[hit], fw.graze_t])
+    ei, ef = tracer.faces_at(O, light.travel(O), ev_r, ev_t)
+    line = np.concatenate([hit, fw.graze_ray, ev_r[ei]])
+    face = np.concatenate([fw.solid_face[hit], fw.graze_face, ef])
+    key = line * (tracer.scene.n_faces + 1) + face
+    _, first = np.unique(key, return_index=True)
+    first = np.sort(first)
+    return line[first], face[first], fw.solid_face
 
 
 def _lit_on_arcs(arcs, e, t, tol) -> np.ndarray:
@@ -531,8 +534,8 @@ def _free_offset(light, M, u, occ, delta):
     return M - (occ[:, None] * delta) * m
 
 
-def _merged_crossings(scene: Scene, light, eps: float, sil, node_edge, node_t, node_point, crossings,
-                      arc_nodes, arc_lit) -> Segments:
+def _merged_crossings(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, node_t,
+                      node_point, crossings, arc_nodes, arc_lit) -> Segments:
     """The shadows of the bits of lit arcs that the node merge hid. A silhouette edge crossing
     another edge e, seen from the light, at less than eps from a node, merges into that node,
     so the arc next to it starts at the node and its one receiver is the face beyond the
@@ -541,7 +544,11 @@ def _merged_crossings(scene: Scene, light, eps: float, sil, node_edge, node_t, n
     a lamp) stretches it to several eps, enough to leave the shadow's outline open there (the
     curve then cuts nothing, and the face keeps one state on both sides of it). Each such bit
     is projected along the light onto the planes of e's faces lying beyond it (the split clips
-    it to its face): the part of the outline that the merge dropped."""
+    it to its face): the part of the outline that the merge dropped. When the bit's lines pass
+    by e instead (e is a blocker's edge, not the receiver's), they go on to what lies behind
+    it: the bit is also projected onto every face that its middle line meets, traced like an
+    arc's, and it is lit when its arc is or when that line reaches the light (e's blocker can
+    shadow the arc and not the bit)."""
     V, E = scene.vertices, scene.edges
     ce, ct, other = crossings
     z = np.zeros(0, dtype=np.int64)
@@ -562,12 +569,25 @@ def _merged_crossings(scene: Scene, light, eps: float, sil, node_edge, node_t, n
     end_arc[arc_nodes[:, 1]] = np.arange(len(arc_nodes))
     arc = np.where(gap > 0, start_arc[j], end_arc[j])
     ok = (node_edge[j] == ce) & (np.abs(gap) > Tolerances(eps).min_segment / 4) & (other >= 0) & (arc >= 0)
-    ok[ok] &= arc_lit[arc[ok]]
     idx = np.flatnonzero(ok)
     if not idx.size:
         return empty
-    # the faces of each crossed edge (every copy of its welded edge)
+    # the bit's middle line, moved eps/2 to the free side: the bit is lit when its arc is, or
+    # when that line reaches the light (a crossing with a blocker's edge can end the shadow
+    # there: the bit is lit and its arc is not)
+    A, B = V[E[sil[ce[idx]], 0]], V[E[sil[ce[idx]], 1]]
+    M = A + (B - A) * (0.5 * (ct[idx] + node_t[j[idx]]))[:, None]
+    O = _free_offset(light, M, B - A, occ[ce[idx]], Tolerances(eps).free_offset)
+    back = tracer.trace(O, -light.travel(O), 0.0, light.distance(O) - eps)
+    lit = arc_lit[arc[idx]] | (back.solid_face < 0)
+    idx, O = idx[lit], O[lit]
+    if not idx.size:
+        return empty
+    # the faces of each crossed edge (every copy of its welded edge), and those that the bit's
+    # middle line meets
     i, f = scene.faces_on_welded_edges(scene.welded_edge[other[idx]])
+    bi, bf, _ = _receivers(tracer, light, O)
+    i, f = G.unique_pairs(np.concatenate([i, bi]), np.concatenate([f, bf]))
     r = idx[i]
     keep = ~scene.degenerate_face[f]
     r, f = r[keep], f[keep]
@@ -576,8 +596,11 @@ def _merged_crossings(scene: Scene, light, eps: float, sil, node_edge, node_t, n
     P1 = A + (B - A) * ct[r, None]
     X0, ok0 = _project_to_face(scene, light, P0, f)
     X1, ok1 = _project_to_face(scene, light, P1, f)
-    # the face must lie beyond the bit, away from the light
-    ahead = (U.rowdot(X0 - P0, light.travel(P0)) > 0) & (U.rowdot(X1 - P1, light.travel(P1)) > 0)
+    # the face must lie beyond the bit, away from the light (an end may lie on it: a node at an
+    # i-vertex, where the silhouette edge pierces the face)
+    tol = Tolerances(eps).min_segment / 4
+    d0, d1 = U.rowdot(X0 - P0, light.travel(P0)), U.rowdot(X1 - P1, light.travel(P1))
+    ahead = (d0 >= -tol) & (d1 >= -tol) & (d0 + d1 > 2 * tol)
     good = ok0 & ok1 & ahead & (np.linalg.norm(X1 - X0, axis=1) > Tolerances(eps).min_segment)
     return Segments(f[good], X0[good], X1[good])
 

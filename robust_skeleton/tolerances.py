@@ -68,6 +68,12 @@ class Tolerances:
         return (1e-3 * self.eps) ** 2
 
     @property
+    def coplanar(self) -> float:
+        """A triangle with every corner this close to a face's plane lies in it: it never blocks
+        that face's shadow rays, which meet the plane only where they start (the oracle's rule)."""
+        return self.eps
+
+    @property
     def near_surface(self) -> float:
         """Triangles within this distance of a graze point belong to its blocker fan."""
         return 2.0 * self.eps
