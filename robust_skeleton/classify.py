@@ -219,7 +219,8 @@ def classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr,
     if neighbours is not None and n_reg:
         f = regions.face
         a, b = neighbours
-        cand = ~light.edge_on(scene.face_normals[f], scene.face_centroid[f], scene.face_diameter[f], eps)
+        cand = ~light.edge_on(scene.face_normals[f], scene.face_centroid[f], scene.face_diameter[f], eps,
+                              wide=True)
         first = _clear_rays(scene, light, eps, tracer, regions, verts, arr, cand, 0)
         # confirmed: a neighbour's first ray agrees
         agree = (first[a] >= 0) & (first[a] == first[b])

@@ -12,6 +12,7 @@ from typing import ClassVar, Protocol, runtime_checkable
 import numpy as np
 
 from . import _util as U
+from .tolerances import Tolerances
 
 
 def _closest_on_edge(G, dirs, A, B):
@@ -72,8 +73,11 @@ class Light(Protocol):
         """The same equations in coordinates centred on ``center`` and scaled by ``scale``."""
         ...
 
-    def edge_on(self, normals: np.ndarray, points: np.ndarray, diam: np.ndarray, eps: float) -> np.ndarray:
-        """Planes (normal, point; faces of diameter diam) that the light sees edge-on, within eps."""
+    def edge_on(self, normals: np.ndarray, points: np.ndarray, diam: np.ndarray, eps: float,
+                wide: bool = False) -> np.ndarray:
+        """Planes (normal, point; faces of diameter diam) that the light sees edge-on, within eps.
+        ``wide``: within the wider ``Tolerances.edge_on`` where the light's geometry allows it
+        (the sun: a face's extent seen along it), for a receiver's boundaries and votes."""
         ...
 
     def same_ray(self, P: np.ndarray, Q: np.ndarray) -> np.ndarray:
@@ -139,9 +143,10 @@ class Sun:
 
         return direction_equations(self.d)
 
-    def edge_on(self, normals, points, diam, eps):
-        """Faces that the light sees edge-on (within eps)."""
-        return np.abs(normals @ self.d) * diam <= eps
+    def edge_on(self, normals, points, diam, eps, wide=False):
+        """Faces that the light sees edge-on: their extent seen along the light, |cos| x
+        diameter, is within eps (``wide``: within ``Tolerances.edge_on``)."""
+        return np.abs(normals @ self.d) * diam <= (Tolerances(eps).edge_on if wide else eps)
 
     def generator_equations_normalized(self, center, scale):
         return self.generator_equations()
@@ -202,7 +207,7 @@ class PointLight:
 
         return point_equations(self.p)
 
-    def edge_on(self, normals, points, diam, eps):
+    def edge_on(self, normals, points, diam, eps, wide=False):
         return np.abs(U.rowdot(normals, points - self.p)) <= eps
 
     def generator_equations_normalized(self, center, scale):

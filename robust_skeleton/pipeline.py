@@ -316,19 +316,33 @@ def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, 
     cell_of = np.full(len(regions.face), -1)
     cell_of[own] = cell
     # sliver cells and their donors: the cell across their longest edge that is not on a
-    # segment of this light (any edge, when all are), if that cell is no sliver
+    # segment of this light (any edge, when all are), if that cell is no sliver; a sliver with
+    # only slivers around it takes a neighbour sliver that has a donor (rounds, as many as the
+    # longest chain of slivers needs, up to the cap), then follows the chain to its end
     thin = np.bincount(cell, weights=shared.width[own] > tol, minlength=n_cells) == 0
     e_in = np.flatnonzero(own_mask[shared.ra])
     ca, cb = cell_of[shared.ra[e_in]], cell_of[shared.rb[e_in]]
     L = np.linalg.norm(shared.q[e_in] - shared.p[e_in], axis=1) * np.where(on[e_in], 1e-3, 1.0)
-    sides_ = np.r_[ca, cb], np.r_[cb, ca], np.r_[L, L]
-    ok = (sides_[0] != sides_[1]) & thin[sides_[0]] & ~thin[sides_[1]]
-    src_c, dst_c, w = sides_[0][ok], sides_[1][ok], sides_[2][ok]
+    src_all, dst_all, w_all = np.r_[ca, cb], np.r_[cb, ca], np.r_[L, L]
+    ok = (src_all != dst_all) & thin[src_all]
+    src_all, dst_all, w_all = src_all[ok], dst_all[ok], w_all[ok]
     donor = np.full(n_cells, -1)
-    if len(src_c):
+    has_state = ~thin  # cells whose state is known once the solo cells are classified
+    for _ in range(Tolerances(eps).sliver_rounds):
+        ok = (donor[src_all] < 0) & has_state[dst_all]
+        if not ok.any():
+            break
+        src_c, dst_c, w = src_all[ok], dst_all[ok], w_all[ok]
         o = np.lexsort((-w, src_c))
         first = o[G.group_starts(src_c[o])]
         donor[src_c[first]] = dst_c[first]
+        has_state[src_c[first]] = True
+    stand = np.where(donor >= 0, donor, np.arange(n_cells))
+    for _ in range(Tolerances(eps).merge_rounds):  # pointer jumping to the chain's end
+        nxt = stand[stand]
+        if np.array_equal(nxt, stand):
+            break
+        stand = nxt
     solo = np.flatnonzero(donor < 0)  # the cells classified by rays
     o = np.lexsort((-areas[own], cell))
     rep = own[o[G.group_starts(cell[o])]]  # the largest piece of each cell
@@ -346,7 +360,6 @@ def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, 
     a, b = region_neighbours(scene, eps, sides, segs, with_whole(_subset(regions, own)), verts)
     idx = np.full(n_cells, -1)
     idx[solo] = np.arange(len(solo))
-    stand = np.where(donor >= 0, donor, np.arange(n_cells))
     to_sub = np.r_[idx[cell], len(solo) + np.arange(len(whole))]
     sa, sb = to_sub[a], to_sub[b]
     keep = (sa != sb) & (sa >= 0) & (sb >= 0)

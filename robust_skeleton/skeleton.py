@@ -434,7 +434,7 @@ def _edge_on_segments(scene: Scene, light, eps, iel: IElements, sil, ce, ct, oth
     E = scene.edges
     z = np.zeros(0, dtype=np.int64)
     empty = Segments(z, np.zeros((0, 3)), np.zeros((0, 3)))
-    eo = light.edge_on(scene.face_normals, scene.face_centroid, scene.face_diameter, eps)
+    eo = light.edge_on(scene.face_normals, scene.face_centroid, scene.face_diameter, eps, wide=True)
     eo &= ~scene.degenerate_face
     if not eo.any() or len(ce) == 0:
         return empty
@@ -579,13 +579,20 @@ def _merged_crossings(scene: Scene, light, eps: float, tracer: Tracer, sil, occ,
     M = A + (B - A) * (0.5 * (ct[idx] + node_t[j[idx]]))[:, None]
     O = _free_offset(light, M, B - A, occ[ce[idx]], Tolerances(eps).free_offset)
     back = tracer.trace(O, -light.travel(O), 0.0, light.distance(O) - eps)
-    lit = arc_lit[arc[idx]] | (back.solid_face < 0)
+    clear = (back.solid_face < 0) & ~back.unresolved
+    clear[back.graze_ray] = False
+    lit = arc_lit[arc[idx]] | clear
     idx, O = idx[lit], O[lit]
     if not idx.size:
         return empty
-    # the faces of each crossed edge (every copy of its welded edge), and those that the bit's
-    # middle line meets
+    # the faces of each crossed edge (every copy of its welded edge) that the bit's middle line
+    # reaches with nothing in between (on a face seen at a grazing angle that point lies far
+    # along the light), and the faces that line meets
     i, f = scene.faces_on_welded_edges(scene.welded_edge[other[idx]])
+    Xm, okm = _project_to_face(scene, light, O[i], f)
+    reach = np.where(okm, U.rowdot(Xm - O[i], light.travel(O[i])), -1.0)
+    clear = tracer.trace(O[i], light.travel(O[i]), 0.0, np.maximum(reach - eps, 0.0)).solid_face < 0
+    i, f = i[clear], f[clear]
     bi, bf, _ = _receivers(tracer, light, O)
     i, f = G.unique_pairs(np.concatenate([i, bi]), np.concatenate([f, bf]))
     r = idx[i]

@@ -26,6 +26,9 @@ class Tolerances:
     # rounds of label propagation when merging points within eps; with pointer jumping the
     # rounds grow like log(chain length), so hitting this cap is an error (arrangement)
     merge_rounds: int = 64
+    # rounds of handing a sun study's sliver cells a neighbour's state through other slivers
+    # (one per sliver of the longest chain; slivers still without one are classified by rays)
+    sliver_rounds: int = 16
     # rounds of pruning dangling edges before tracing cycles; one round per edge of the longest
     # dangling chain, so hitting this cap is an error (arrangement)
     prune_rounds: int = 10000
@@ -72,6 +75,16 @@ class Tolerances:
         """A triangle with every corner this close to a face's plane lies in it: it never blocks
         that face's shadow rays, which meet the plane only where they start (the oracle's rule)."""
         return self.eps
+
+    @property
+    def edge_on(self) -> float:
+        """A face whose extent seen along the sun (|cos| x diameter) is within this is seen
+        edge-on as a receiver: it gets the light rays through silhouette crossings as
+        boundaries, and the full vote (silhouettes still count it on its side beyond eps).
+        Within eps only, a wall turned 1e-4 rad off the sun (2 to 4 eps over its width)
+        stretched arcs' shadows and merged nodes' gaps by 1/cos across it, and its rays, running
+        inside the eps band of its plane, grazed everything beside them."""
+        return 4.0 * self.eps
 
     @property
     def near_surface(self) -> float:
