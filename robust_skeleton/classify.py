@@ -256,9 +256,7 @@ def _clear_rays(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr,
     sr, P, dist = sample_points(scene, regions, verts, arr, ranks=(rank, rank + 1), only=only,
                                 jitter=True, clearance=True)
     D, tmax, tr, blocked = _trace_shadow(light, eps, tracer, P, f[sr])
-    grazed = np.zeros(len(sr), bool)
-    grazed[tr.graze_ray] = True
-    free = ~blocked & ~grazed & ~tr.unresolved
+    free = tr.untouched()  # a block through an edge (sheet_blocked) is a graze too
     # a blocker's silhouette passing within eps of the ray casts a boundary within that distance
     # of its start, seen along the ray
     seen = dist * np.abs(U.rowdot(scene.face_normals[f[sr]], D))

@@ -30,6 +30,13 @@ class Trace:
     graze_t: np.ndarray
     unresolved: np.ndarray  # (r,) bool: iteration budget exhausted
 
+    def untouched(self) -> np.ndarray:
+        """Rays that reached their end with no hit and no graze (Embree reports hits only: a
+        near miss still needs :meth:`Tracer.probe`)."""
+        out = (self.solid_face < 0) & ~self.unresolved
+        out[self.graze_ray] = False
+        return out
+
 
 class _TriangleGrid:
     """Triangles hashed into uniform 3-D grids, one per size class (a fine mesh on a coarse
@@ -241,7 +248,8 @@ class Tracer:
                 hf = self.tri_face[tri]
                 own = (group[hf] if group is not None else hf) == ignore[active_h]
                 if group is None:
-                    own |= self.in_plane_of(tri, ignore[active_h])
+                    m = np.flatnonzero(~own & (cls != P.MISS))
+                    own[m] = self.in_plane_of(tri[m], ignore[active_h[m]])
                 cls = np.where(own, P.MISS, cls)
             full = cls == P.FULL
             solid_face[active_h[full]] = self.tri_face[tri[full]]

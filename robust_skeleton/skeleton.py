@@ -536,7 +536,7 @@ def _free_offset(light, M, u, occ, delta):
 
 def _merged_crossings(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, node_t,
                       node_point, crossings, arc_nodes, arc_lit) -> Segments:
-    """The shadows of the bits of lit arcs that the node merge hid. A silhouette edge crossing
+    """The shadows of the lit bits of arcs that the node merge hid. A silhouette edge crossing
     another edge e, seen from the light, at less than eps from a node, merges into that node,
     so the arc next to it starts at the node and its one receiver is the face beyond the
     crossing; the bit between node and crossing shadows the face on this side of e. That bit is
@@ -579,9 +579,7 @@ def _merged_crossings(scene: Scene, light, eps: float, tracer: Tracer, sil, occ,
     M = A + (B - A) * (0.5 * (ct[idx] + node_t[j[idx]]))[:, None]
     O = _free_offset(light, M, B - A, occ[ce[idx]], Tolerances(eps).free_offset)
     back = tracer.trace(O, -light.travel(O), 0.0, light.distance(O) - eps)
-    clear = (back.solid_face < 0) & ~back.unresolved
-    clear[back.graze_ray] = False
-    lit = arc_lit[arc[idx]] | clear
+    lit = arc_lit[arc[idx]] | back.untouched()
     idx, O = idx[lit], O[lit]
     if not idx.size:
         return empty
@@ -591,8 +589,8 @@ def _merged_crossings(scene: Scene, light, eps: float, tracer: Tracer, sil, occ,
     i, f = scene.faces_on_welded_edges(scene.welded_edge[other[idx]])
     Xm, okm = _project_to_face(scene, light, O[i], f)
     reach = np.where(okm, U.rowdot(Xm - O[i], light.travel(O[i])), -1.0)
-    clear = tracer.trace(O[i], light.travel(O[i]), 0.0, np.maximum(reach - eps, 0.0)).solid_face < 0
-    i, f = i[clear], f[clear]
+    reached = tracer.trace(O[i], light.travel(O[i]), 0.0, np.maximum(reach - eps, 0.0)).solid_face < 0
+    i, f = i[reached], f[reached]
     bi, bf, _ = _receivers(tracer, light, O)
     i, f = G.unique_pairs(np.concatenate([i, bi]), np.concatenate([f, bf]))
     r = idx[i]
