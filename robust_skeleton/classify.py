@@ -256,7 +256,9 @@ def _clear_rays(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr,
     sr, P, dist = sample_points(scene, regions, verts, arr, ranks=(rank, rank + 1), only=only,
                                 jitter=True, clearance=True)
     D, tmax, tr, blocked = _trace_shadow(light, eps, tracer, P, f[sr])
-    free = tr.untouched()  # a block through an edge (sheet_blocked) is a graze too
+    # a block through an edge (sheet_blocked) is a graze too; a start within ray_start of the
+    # outline may have skipped a blocker standing on it
+    free = tr.untouched() & (dist > Tolerances(eps).ray_start)
     # a blocker's silhouette passing within eps of the ray casts a boundary within that distance
     # of its start, seen along the ray
     seen = dist * np.abs(U.rowdot(scene.face_normals[f[sr]], D))
@@ -278,16 +280,21 @@ def _subset(regions: Regions, idx: np.ndarray) -> Regions:
 
 def classify_regions(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr) -> np.ndarray:
     """Lit flag per region, by a vote of shadow rays from points inside it. A ray is certain when
-    it passes farther than eps from every surface it does not cross; the others are decided by
-    the blocker fan and count far less. Regions where no ray was certain get a second, denser
+    it passes farther than eps from every surface it does not cross and starts farther than
+    ``Tolerances.ray_start`` from its region's outline; the others are decided by the blocker fan and
+    count far less. Regions where no ray was certain get a second, denser
     set of points, so that a region is not flagged by rays that all graze a boundary."""
-    sr, P = sample_points(scene, regions, verts, arr)
+    clear = Tolerances(eps).ray_start
+    sr, P, dist = sample_points(scene, regions, verts, arr, clearance=True)
     blocked, certain = shadow_rays(light, eps, tracer, P, regions.face[sr])
+    certain &= dist > clear
     n_reg = len(regions.face)
     sure = np.bincount(sr, weights=certain, minlength=n_reg) > 0
     if not sure.all():
-        sr2, P2 = sample_points(scene, regions, verts, arr, ranks=(0, 8), fracs=(0.2, 0.8), only=~sure)
+        sr2, P2, d2 = sample_points(scene, regions, verts, arr, ranks=(0, 8), fracs=(0.2, 0.8),
+                                    only=~sure, clearance=True)
         b2, c2 = shadow_rays(light, eps, tracer, P2, regions.face[sr2])
+        c2 &= d2 > clear
         sr, blocked, certain = np.r_[sr, sr2], np.r_[blocked, b2], np.r_[certain, c2]
     w = np.where(certain, 1.0, Tolerances(eps).graze_vote)
     vote = np.bincount(sr, weights=np.where(blocked, w, -w), minlength=n_reg)

@@ -330,8 +330,12 @@ def _nodes(scene: Scene, light, eps: float, iel: IElements, sil: np.ndarray):
     brk = brk[: len(n_t)]  # no candidates at all (nothing is a silhouette): no nodes
     cl = np.cumsum(brk) - 1
     ncl = int(cl[-1]) + 1 if cl.size else 0
-    # representative: highest-priority kind (vertex first), its parameter
-    pri = np.lexsort((kinds, cl))
+    # representative: highest-priority kind, its parameter: a vertex, then an i-vertex (where
+    # the edge pierces a face: the arcs that end there must end on that face's i-edge, which a
+    # crossing seen within eps beside it, projected onto a face the light meets at an angle,
+    # misses by eps / cos), then a crossing
+    rank = np.array([0, 2, 1])[kinds]
+    pri = np.lexsort((rank, cl))
     firsts = pri[np.r_[True, cl[pri][1:] != cl[pri][:-1]][: len(pri)]]
     node_edge = n_edge[firsts]
     node_t = n_t[firsts]
@@ -388,14 +392,22 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
 
 def _receivers(tracer: Tracer, light, O: np.ndarray):
     """Receivers of the lines from points O along the light: each line's end blocker and every
-    face grazed before it, with every other face met at the same point (coincident and
-    overlapping faces). Returns (line, face) pairs, one per pair, each line's end blocker first
-    (those come first, in line order), and the end blocker per line (-1: none)."""
-    fw = tracer.trace(O, light.travel(O), 0.0, np.inf)
+    face grazed before it or passed within eps of (probes of the lines that met nothing), with
+    every other face met at the same point (coincident and overlapping faces). Returns (line,
+    face) pairs, one per pair, each line's end blocker first (those come first, in line order),
+    and the end blocker per line (-1: none)."""
+    D = light.travel(O)
+    fw = tracer.trace(O, D, 0.0, np.inf)
     hit = np.flatnonzero(fw.solid_face >= 0)
-    ev_r = np.concatenate([hit, fw.graze_ray])
-    ev_t = np.concatenate([fw.solid_t[hit], fw.graze_t])
-    ei, ef = tracer.faces_at(O, light.travel(O), ev_r, ev_t)
+    # a line that meets no face outright may still pass within eps of edges that Embree did
+    # not report (a short arc between two crossings seen a few eps apart, beside a face's
+    # edge): the faces that its probes meet receive it too, or the outline it joins stays
+    # open. The probes start past the line's own silhouette edge.
+    pr, pt = tracer.probe(O, D, np.flatnonzero(fw.solid_face < 0), Tolerances(tracer.eps).near_surface,
+                          np.inf)
+    ev_r = np.concatenate([hit, fw.graze_ray, pr])
+    ev_t = np.concatenate([fw.solid_t[hit], fw.graze_t, pt])
+    ei, ef = tracer.faces_at(O, D, ev_r, ev_t)
     line = np.concatenate([hit, fw.graze_ray, ev_r[ei]])
     face = np.concatenate([fw.solid_face[hit], fw.graze_face, ef])
     key = line * (tracer.scene.n_faces + 1) + face

@@ -92,6 +92,14 @@ class Tolerances:
         return 2.0 * self.eps
 
     @property
+    def ray_start(self) -> float:
+        """Shadow rays are traced from this far along (a face does not shadow itself), so a
+        blocker standing on a region's outline within this of a ray's start can be skipped: a
+        ray counts as certain, or clear, only when it starts farther than this from that
+        outline (classify)."""
+        return self.eps
+
+    @property
     def clear_ray(self) -> float:
         """A shadow ray that meets nothing is clear only when its start lies farther than this
         from its region's outline, seen along the ray; closer, a blocker's silhouette may pass

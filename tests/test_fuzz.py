@@ -3,11 +3,13 @@ oracle: every unambiguous sample's flag, and the area partition of every input f
 
 `make test` runs a bounded, derandomized number of examples (profile "ci"); `make fuzz` runs
 thousands (profile "fuzz", seed printed). Every failure that hypothesis shrinks is kept below as
-an explicit regression example."""
+an explicit regression example; whole failing scenes worth keeping as found are judged from
+tests/data/fuzz_scene_*.txt."""
 
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,7 +20,7 @@ from robust_skeleton import Scene, Sun, sun_study
 
 from .fuzz_judge import judge
 from .fuzz_regressions import REGRESSIONS
-from .fuzz_scenes import SUN_DIRS, fuzz_scenes, resplit_scenes
+from .fuzz_scenes import SUN_DIRS, FuzzScene, fuzz_scenes, resplit_scenes
 from .oracle import check_partition, check_shadows
 
 
@@ -96,3 +98,17 @@ def test_fuzz_study_is_exact(case):
 def test_fuzz_regressions(why, fs):
     """Each scene once shrunk from a fuzzer failure: {why} says what it exposed."""
     _assert_exact(fs)
+
+
+WHOLE = sorted((Path(__file__).parent / "data").glob("fuzz_scene_*.txt"))
+
+
+def _load_scene(path: Path) -> FuzzScene:
+    text = "\n".join(line for line in path.read_text().splitlines() if not line.startswith("#"))
+    return eval(text, {"np": np, "FuzzScene": FuzzScene})  # our own data files
+
+
+@pytest.mark.parametrize("path", WHOLE, ids=[p.stem for p in WHOLE])
+def test_fuzz_whole_scenes(path):
+    """Whole scenes found by the fuzzer (their header says what they exposed)."""
+    _assert_exact(_load_scene(path))
