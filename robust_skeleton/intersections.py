@@ -23,19 +23,27 @@ class IElements:
 
 
 def _grid_pairs(tv: np.ndarray, ids: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
-    """Pairs of triangles whose boxes (grown by eps) overlap, each once (a < b)."""
+    """Pairs of triangles whose boxes (grown by eps) overlap, each once (a < b, sorted). A pair
+    is kept in one cell of the grid only, the one holding the lower corner of the two boxes'
+    overlap, so that no pass over all pairs is needed to deduplicate them."""
     lo = tv[ids].min(1) - eps
     hi = tv[ids].max(1) + eps
-    item, key, _, _ = U.box_cells(lo, hi)
-    A, B = [], []
-    for a, b in G.pairs_in_groups_chunked(key, item):
-        ok = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
-        A.append(a[ok])
-        B.append(b[ok])
-    if not A:
+    item, key, h, base = U.box_cells(lo, hi)
+    first = np.floor((lo - base) / h).astype(np.int64)  # each box's lowest cell
+    lo_ax, hi_ax = np.ascontiguousarray(lo.T), np.ascontiguousarray(hi.T)
+    out = []
+    for a, b, k in G.pairs_in_groups_keyed(key, item):
+        for ax in range(3):  # the boxes overlap on every axis (1-D gathers, survivors only)
+            ok = (lo_ax[ax][a] <= hi_ax[ax][b]) & (lo_ax[ax][b] <= hi_ax[ax][a])
+            a, b, k = a[ok], b[ok], k[ok]
+        c = np.maximum(first[a], first[b])
+        home = (c[:, 0] * U.GRID_M + c[:, 1]) * U.GRID_M + c[:, 2] == k
+        a, b = a[home], b[home]
+        out.append(np.minimum(a, b) * len(ids) + np.maximum(a, b))
+    if not out:
         return ids[:0], ids[:0]
-    a, b = G.unique_pairs(np.concatenate(A), np.concatenate(B))  # a pair met in several chunks
-    return ids[a], ids[b]
+    pk = np.sort(np.concatenate(out))
+    return ids[pk // len(ids)], ids[pk % len(ids)]
 
 
 def _cross_points(T: np.ndarray, n: np.ndarray, q: np.ndarray, eps, on_plane=None):
@@ -92,7 +100,7 @@ def _pair_elements(scene: Scene, eps: float, tn: np.ndarray, off: np.ndarray, w:
     # an edge that is a diagonal inside one face is a contact line across that face (a fin), and
     # triangles sharing a vertex may still cross beyond it: those stay
     keep = tface[a] != tface[b]
-    match = np.stack([w[a, i] == w[b, j] for i in range(3) for j in range(3)], axis=1).reshape(-1, 3, 3)
+    match = w[a][:, :, None] == w[b][:, None, :]  # (m, 3, 3): corner i of a is corner j of b
     nshare = match.sum((1, 2))
     two = np.flatnonzero(keep & (nshare == 2))
     if two.size:
@@ -118,12 +126,8 @@ def _pair_elements(scene: Scene, eps: float, tn: np.ndarray, off: np.ndarray, w:
     vi = np.flatnonzero(vpair)
     keep = np.ones(len(a), bool)
     for T_, n_, sh in ((a, b, match[vi].any(2)), (b, a, match[vi].any(1))):
-        N = tn[n_[vi]]
-        X = tv[T_[vi]]
-        dd = X[:, :, 0] * N[:, None, 0] + X[:, :, 1] * N[:, None, 1] + X[:, :, 2] * N[:, None, 2] \
-            - off[n_[vi], None]
-        dd = np.where(np.abs(dd) <= rnd, 0.0, dd)
-        keep[vi[((dd > 0) | sh).all(1) | ((dd < 0) | sh).all(1)]] = False
+        dd = np.einsum("mkj,mj->mk", tv[T_[vi]], tn[n_[vi]]) - off[n_[vi], None]
+        keep[vi[((dd > rnd) | sh).all(1) | ((dd < -rnd) | sh).all(1)]] = False
     a, b, match, vp = a[keep], b[keep], match[keep], vpair[keep]
     A, B, nA, nB = tv[a], tv[b], tn[a], tn[b]
     thr = np.where(vp, rnd, eps)

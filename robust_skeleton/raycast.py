@@ -222,10 +222,13 @@ class Tracer:
         active = np.flatnonzero(tmax > tmin)
         tcur = tmin.copy()
         step = Tolerances(self.eps).march_step
+        lift = self._lift(O, D, ignore) if ignore is not None and group is None else None
         it = 0
         while active.size and it < max_iter:
             it += 1
             o = O[active] + D[active] * tcur[active, None]
+            if lift is not None:
+                o += lift[active]
             tri, t = self._cast(o, D[active], tmax[active] - tcur[active])
             hit = tri >= 0
             active_h = active[hit]
@@ -282,6 +285,17 @@ class Tracer:
             cat(gtt, np.float64),
             unresolved,
         )
+
+    def _lift(self, O: np.ndarray, D: np.ndarray, face: np.ndarray) -> np.ndarray:
+        """Where Embree is asked from, rays leaving their own face's plane start a few float32
+        steps off it, on the side they go to: a ray that leaves it at 1e-4 rad stays within
+        float32 rounding of it for many eps, and Embree reports its own face (and the faces in
+        its plane) there, hit after hit, until the trace runs out of steps. The move is far
+        below eps, and the decisions stay in float64 on the unmoved ray."""
+        n = self.scene.face_normals[face]
+        side = np.sign(U.rowdot(n, D))
+        guard = 8.0 * np.finfo(np.float32).eps * (np.max(np.abs(O - self.center), axis=1) + 1.0)
+        return n * (side * guard)[:, None]
 
     def probe(self, O, D, rays, tmin, tmax, ignore=None, group=None) -> tuple[np.ndarray, np.ndarray]:
         """Where the given rays pass within eps of a surface that Embree need not report: a ray

@@ -371,7 +371,8 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
     lit = back.solid_face < 0
     fwd_idx = np.flatnonzero(lit)
     Of = O[fwd_idx]
-    rec, rec_face, end_face = _receivers(tracer, light, Of)
+    L = np.linalg.norm(B - A, axis=1) * (t1 - t0)
+    rec, rec_face, end_face = _receivers(tracer, light, Of, L[fwd_idx] <= Tolerances(eps).short_arc)
     end_b = np.full(len(a0), -1, dtype=np.int64)
     end_b[fwd_idx] = end_face
     rec_arc = fwd_idx[rec]
@@ -390,21 +391,25 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
     return arc_edge, arc_nodes, t0, t1, back.solid_face, end_b, ep, seg
 
 
-def _receivers(tracer: Tracer, light, O: np.ndarray):
+def _receivers(tracer: Tracer, light, O: np.ndarray, short: np.ndarray | None = None):
     """Receivers of the lines from points O along the light: each line's end blocker and every
-    face grazed before it or passed within eps of (probes of the lines that met nothing), with
-    every other face met at the same point (coincident and overlapping faces). Returns (line,
+    face grazed before it, with every other face met at the same point (coincident and
+    overlapping faces); for the lines of ``short`` arcs (all by default) that meet no face
+    outright, also the faces that their probes meet. Returns (line,
     face) pairs, one per pair, each line's end blocker first (those come first, in line order),
     and the end blocker per line (-1: none)."""
     D = light.travel(O)
     fw = tracer.trace(O, D, 0.0, np.inf)
     hit = np.flatnonzero(fw.solid_face >= 0)
-    # a line that meets no face outright may still pass within eps of edges that Embree did
-    # not report (a short arc between two crossings seen a few eps apart, beside a face's
-    # edge): the faces that its probes meet receive it too, or the outline it joins stays
-    # open. The probes start past the line's own silhouette edge.
-    pr, pt = tracer.probe(O, D, np.flatnonzero(fw.solid_face < 0), Tolerances(tracer.eps).near_surface,
-                          np.inf)
+    # the line of a short arc (between two crossings seen a few eps apart) passes within a few
+    # eps of the edges it was cut at, which Embree need not report: when it meets no face
+    # outright, the faces that its probes meet receive it too, or the outline it joins stays
+    # open beside a face's edge. The probes start past the line's own silhouette edge. (Probing
+    # every such line, long arcs' too, flagged a piece of the re-split Suzanne wrong.)
+    miss = fw.solid_face < 0
+    if short is not None:
+        miss &= short
+    pr, pt = tracer.probe(O, D, np.flatnonzero(miss), Tolerances(tracer.eps).near_surface, np.inf)
     ev_r = np.concatenate([hit, fw.graze_ray, pr])
     ev_t = np.concatenate([fw.solid_t[hit], fw.graze_t, pt])
     ei, ef = tracer.faces_at(O, D, ev_r, ev_t)

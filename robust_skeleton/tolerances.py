@@ -92,6 +92,12 @@ class Tolerances:
         return 2.0 * self.eps
 
     @property
+    def short_arc(self) -> float:
+        """An arc this short (between two nodes seen a few eps apart) has its receivers' probes
+        too: its middle line passes within a few eps of the edges it was cut at (skeleton)."""
+        return 4.0 * self.eps
+
+    @property
     def ray_start(self) -> float:
         """Shadow rays are traced from this far along (a face does not shadow itself), so a
         blocker standing on a region's outline within this of a ray's start can be skipped: a
