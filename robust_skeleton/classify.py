@@ -281,9 +281,9 @@ def _subset(regions: Regions, idx: np.ndarray) -> Regions:
 def classify_regions(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr) -> np.ndarray:
     """Lit flag per region, by a vote of shadow rays from points inside it. A ray is certain when
     it passes farther than eps from every surface it does not cross and starts farther than
-    ``Tolerances.ray_start`` from its region's outline; the others are decided by the blocker fan and
-    count far less. Regions where no ray was certain get a second, denser
-    set of points, so that a region is not flagged by rays that all graze a boundary."""
+    ``Tolerances.ray_start`` from its region's outline; the others are decided by the blocker
+    fan and count far less. Regions where no ray was certain get a second, denser set of
+    points, so that a region is not flagged by rays that all graze a boundary."""
     clear = Tolerances(eps).ray_start
     sr, P, dist = sample_points(scene, regions, verts, arr, clearance=True)
     blocked, certain = shadow_rays(light, eps, tracer, P, regions.face[sr])

@@ -394,10 +394,10 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
 def _receivers(tracer: Tracer, light, O: np.ndarray, short: np.ndarray | None = None):
     """Receivers of the lines from points O along the light: each line's end blocker and every
     face grazed before it, with every other face met at the same point (coincident and
-    overlapping faces); for the lines of ``short`` arcs (all by default) that meet no face
-    outright, also the faces that their probes meet. Returns (line,
-    face) pairs, one per pair, each line's end blocker first (those come first, in line order),
-    and the end blocker per line (-1: none)."""
+    overlapping faces); for the lines of ``short`` arcs (all by default: merged-crossing bits
+    are short) that meet no face outright, also the faces that their probes meet. Returns
+    (line, face) pairs, one per pair, each line's end blocker first (those come first, in line
+    order), and the end blocker per line (-1: none)."""
     D = light.travel(O)
     fw = tracer.trace(O, D, 0.0, np.inf)
     hit = np.flatnonzero(fw.solid_face >= 0)
