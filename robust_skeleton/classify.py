@@ -95,7 +95,23 @@ def region_neighbours(
     changes only across boundary segments (i-edges are segments too) and silhouettes, except
     within eps: pieces whose rays graze (near a smooth mesh's terminator) may still differ, so
     the classifier uses these pairs to cross-check clear rays, never to share a vote."""
-    E, V = scene.edges, scene.vertices
+    smooth = smooth_edges(scene, eps, sides, segs)
+    return neighbours_on_edges(scene, eps, smooth, edge_intervals(scene, regions, verts, smooth))
+
+
+def manifold_edges(scene) -> np.ndarray:
+    """Welded edges of exactly two faces' corners (light-independent: the superset of
+    :func:`smooth_edges` under any light)."""
+    cw_all = scene.welded_edge[scene.corner_edge]
+    okc = cw_all >= 0
+    n_w = int(scene.welded_edge.max()) + 1 if len(scene.welded_edge) else 0
+    return np.bincount(cw_all[okc], minlength=n_w) == 2
+
+
+def smooth_edges(scene, eps: float, sides, segs) -> np.ndarray:
+    """Per welded edge: the surface goes on smoothly across it as seen from the light (see
+    :func:`region_neighbours`), and no boundary segment runs along it."""
+    V = scene.vertices
     rep, pos, neg = sides
     cw_all = scene.welded_edge[scene.corner_edge]
     okc = cw_all >= 0
@@ -111,16 +127,36 @@ def region_neighbours(
         d1, _ = G.point_segment_distance(segs.p1[rs], a, b)
         along = np.maximum(d0, d1) <= Tolerances(eps).merge_points
         smooth[cw_all[c[along & okc[c]]]] = False
-    # region edges lying on a smooth welded edge (in chunks of regions: every region edge is
-    # looked at, the few on such edges are kept)
+    return smooth
+
+
+def edge_intervals(scene, regions: Regions, verts, smooth: np.ndarray) -> tuple:
+    """The edges of every region that lie on a face edge whose welded edge is flagged in
+    ``smooth``: (welded edge, face, region, scene edge, t_u, t_v), by region then corner (in
+    chunks of regions: every region edge is looked at, the few on such edges are kept)."""
+    E = scene.edges
     # keys face * n_edges + edge, in int64 (below 2^62 for any mesh with int32 indices)
     fe_s = np.sort(scene.corner_face.astype(np.int64) * len(E) + scene.corner_edge)
     n = np.diff(regions.offsets)
     parts = [_on_smooth_edges(scene, regions, verts, smooth, fe_s, sl) for sl in G.weight_chunks(n)]
     if not parts:
         z = np.zeros(0, np.int64)
+        return z, z, z, z, np.zeros(0), np.zeros(0)
+    return tuple(np.concatenate(c) for c in zip(*parts, strict=True))
+
+
+def neighbours_on_edges(scene, eps: float, smooth: np.ndarray,
+                        intervals: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs of :func:`region_neighbours` from the regions' edges on smooth welded edges
+    (:func:`edge_intervals`): two regions of the two faces of such an edge whose intervals on it
+    hold each other's middle, at least the merge tolerance inside."""
+    E, V = scene.edges, scene.vertices
+    w, f, r, e, tu, tv = intervals
+    if not len(w):
+        z = np.zeros(0, np.int64)
         return z, z
-    w, f, r, e, tu, tv = (np.concatenate(c) for c in zip(*parts, strict=True))
+    cw_all = scene.welded_edge[scene.corner_edge]
+    okc = cw_all >= 0
     flip = scene.weld[E[e, 0]] > scene.weld[E[e, 1]]
     tu, tv = np.where(flip, 1 - tu, tu), np.where(flip, 1 - tv, tv)
     lo, hi = np.minimum(tu, tv), np.maximum(tu, tv)

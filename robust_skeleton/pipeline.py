@@ -14,7 +14,15 @@ from . import grouping as G
 from .arrangement import Arrangement
 from .assemble import assemble
 from .check import area_check, fallback, restore_missing
-from .classify import _subset, classify, region_neighbours
+from .classify import (
+    _subset,
+    classify,
+    edge_intervals,
+    manifold_edges,
+    neighbours_on_edges,
+    region_neighbours,
+    smooth_edges,
+)
 from .intersections import compute_ielements
 from .lights import LIGHTS, Light
 from .planarize import planarize
@@ -203,6 +211,8 @@ class _Shared:
     p: np.ndarray
     q: np.ndarray
     width: np.ndarray
+    on_pieces: tuple = ()  # classify.edge_intervals of the pieces on two-face welded edges
+    on_faces: tuple = ()  # the same of the whole input faces
 
 
 def _shared_edges(scene, regions, verts, arr, areas) -> _Shared:
@@ -220,7 +230,13 @@ def _shared_edges(scene, regions, verts, arr, areas) -> _Shared:
     i, j = o[same], o[same + 1]
     keep = rid[i] != rid[j]
     i, j = i[keep], j[keep]
-    return _Shared(rid[i], rid[j], key[i], xy[i], xy[nxt[i]], 2 * areas / np.maximum(perim, 1e-300))
+    # the pieces' and faces' edges on welded edges of two faces, for every step's neighbour
+    # pairs (each step keeps those on its smooth edges: the same pairs as region_neighbours)
+    man = manifold_edges(scene)
+    faces = Regions(np.arange(scene.n_faces), scene.face_offsets, scene.corner_verts,
+                    np.full(scene.n_faces, -1))
+    return _Shared(rid[i], rid[j], key[i], xy[i], xy[nxt[i]], 2 * areas / np.maximum(perim, 1e-300),
+                   edge_intervals(scene, regions, verts, man), edge_intervals(scene, faces, verts, man))
 
 
 def _near_segments(face, xy, sf, q0, q1, tol) -> np.ndarray:
@@ -357,7 +373,17 @@ def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, 
     # neighbour pairs: of every piece (own pieces, and whole faces), mapped to the classified
     # cells; a sliver cell has none (its donor lies across the segment: a pair would cross-check
     # the donor against what lies beyond the sliver)
-    a, b = region_neighbours(scene, eps, sides, segs, with_whole(_subset(regions, own)), verts)
+    # (region_neighbours of with_whole(_subset(regions, own)), from the study's edge intervals)
+    smooth = smooth_edges(scene, eps, sides, segs)
+    at = np.full(len(regions.face), -1)
+    at[own] = np.arange(len(own))
+    at_face = np.full(scene.n_faces, -1)
+    at_face[whole] = len(own) + np.arange(len(whole))
+    kp = own_mask[shared.on_pieces[2]] & smooth[shared.on_pieces[0]]
+    kf = (at_face[shared.on_faces[2]] >= 0) & smooth[shared.on_faces[0]]
+    iv = [np.r_[x[kp], y[kf]] for x, y in zip(shared.on_pieces, shared.on_faces, strict=True)]
+    iv[2] = np.r_[at[shared.on_pieces[2][kp]], at_face[shared.on_faces[2][kf]]]
+    a, b = neighbours_on_edges(scene, eps, smooth, tuple(iv))
     idx = np.full(n_cells, -1)
     idx[solo] = np.arange(len(solo))
     to_sub = np.r_[idx[cell], len(solo) + np.arange(len(whole))]

@@ -27,26 +27,49 @@ def side(l1: np.ndarray, l2: np.ndarray) -> np.ndarray:
     return np.sum(l1[..., :3] * l2[..., 3:] + l1[..., 3:] * l2[..., :3], axis=-1)
 
 
+def _cross3(a0, a1, a2, b0, b1, b2):
+    """The components of a x b, from the components of a and b (as np.cross computes them)."""
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+def _norm3(x0, x1, x2):
+    return np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+
+
+def _side_parts(p1, u1, p2, u2):
+    """Side product of two lines (point, direction; given by their components), its rounding
+    bound and |u1 x u2|: the work of :func:`side_interval` and :func:`side_sign`, on components
+    so that the hot loops build no (m,3) temporaries (same float64 operations, same results)."""
+    d0, d1, d2 = p1[0] - p2[0], p1[1] - p2[1], p1[2] - p2[2]
+    c0, c1, c2 = _cross3(*u1, *u2)
+    s = d0 * c0 + d1 * c1 + d2 * c2
+    mag = _norm3(d0, d1, d2) * _norm3(*u1) * _norm3(*u2)
+    return s, _GAMMA * (mag + np.abs(s)), _norm3(c0, c1, c2)
+
+
+def _split(x):
+    return x[..., 0], x[..., 1], x[..., 2]
+
+
 def side_interval(p1, u1, p2, u2) -> tuple[np.ndarray, np.ndarray]:
     """Interval [lo, hi] that surely holds the exact side product of two lines given by point and
     direction (computed as (p1 - p2) . (u1 x u2), with a rounding-error bound)."""
-    d = p1 - p2
-    c = np.cross(u1, u2)
-    s = np.sum(d * c, axis=-1)
-    mag = np.linalg.norm(d, axis=-1) * np.linalg.norm(u1, axis=-1) * np.linalg.norm(u2, axis=-1)
-    err = _GAMMA * (mag + np.abs(s))
+    s, err, _ = _side_parts(_split(p1), _split(u1), _split(p2), _split(u2))
     return s - err, s + err
+
+
+def _sign(s, err, cn, eps: float) -> np.ndarray:
+    w = eps * cn
+    out = np.zeros(np.shape(s), dtype=np.int8)
+    out[s - err > w] = 1
+    out[s + err < -w] = -1
+    return out
 
 
 def side_sign(p1, u1, p2, u2, eps: float) -> np.ndarray:
     """Epsilon side test: +1 / -1 when the lines pass each other farther than eps apart on that
     side, 0 when they come within eps (the second line is fattened by eps)."""
-    lo, hi = side_interval(p1, u1, p2, u2)
-    w = eps * np.linalg.norm(np.cross(u1, u2), axis=-1)
-    out = np.zeros(lo.shape, dtype=np.int8)
-    out[lo > w] = 1
-    out[hi < -w] = -1
-    return out
+    return _sign(*_side_parts(_split(p1), _split(u1), _split(p2), _split(u2)), eps)
 
 
 def classify_stab(
@@ -64,20 +87,22 @@ def classify_stab(
     elem = np.full(m, -1, dtype=np.int8)
     if m == 0:
         return cls, elem
-    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
-    n = np.cross(b - a, c - a)
-    nn = np.linalg.norm(n, axis=1)
-    un = np.linalg.norm(u, axis=1)
-    diam = np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
-    cosang = np.abs(U.rowdot(n, u)) / np.maximum(nn * un, 1e-300)
+    X = [_split(tri[:, k]) for k in range(3)]  # corner k's components
+    pc, uc = _split(p), _split(u)
+    a, b, c = X
+    n = _cross3(*(b[j] - a[j] for j in range(3)), *(c[j] - a[j] for j in range(3)))
+    nn = _norm3(*n)
+    un = _norm3(*uc)
+    edge = [tuple(X[(k + 1) % 3][j] - X[k][j] for j in range(3)) for k in range(3)]
+    diam = np.maximum(np.maximum(_norm3(*edge[2]), _norm3(*edge[0])), _norm3(*edge[1]))
+    n3 = np.stack(n, axis=1)
+    cosang = np.abs(U.rowdot(n3, u)) / np.maximum(nn * un, 1e-300)
     # line in the face's plane (the face is seen edge-on) or a face smaller than eps
-    plane_dist = np.abs(U.rowdot(n, p - a)) / np.maximum(nn, 1e-300)
+    plane_dist = np.abs(U.rowdot(n3, p - tri[:, 0])) / np.maximum(nn, 1e-300)
     edge_on = cosang * diam <= eps
     tiny = diam <= eps
     multi = (tiny | edge_on) & ((plane_dist <= eps + diam) | tiny)
-    s = np.stack(
-        [side_sign(p, u, tri[:, k], tri[:, (k + 1) % 3] - tri[:, k], eps) for k in range(3)], axis=1
-    )
+    s = np.stack([_sign(*_side_parts(pc, uc, X[k], edge[k]), eps) for k in range(3)], axis=1)
     pos = (s > 0).sum(1)
     neg = (s < 0).sum(1)
     zero = s == 0
