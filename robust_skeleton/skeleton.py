@@ -377,8 +377,14 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
     end_b[fwd_idx] = end_face
     rec_arc = fwd_idx[rec]
     nsol = int((end_face >= 0).sum())
+    vf = _vertex_receivers(scene, sil, arc_edge, t0, t1, rec_arc, rec_face)
+    ia, fa = _inherited_receivers(scene, sil, arc_edge, t0, t1, np.setdiff1d(fwd_idx, rec_arc), vf)
+    rec_arc, rec_face = np.r_[rec_arc, ia], np.r_[rec_face, fa]
     P0 = A[rec_arc] + (B - A)[rec_arc] * t0[rec_arc, None]
     P1 = A[rec_arc] + (B - A)[rec_arc] * t1[rec_arc, None]
+    be, bf = _bare_edge_receivers(scene, sil, arc_edge, vf)
+    P0, P1 = np.r_[P0, V[E[sil[be], 0]]], np.r_[P1, V[E[sil[be], 1]]]
+    rec_face = np.r_[rec_face, bf]
     X0, ok0 = _project_to_face(scene, light, P0, rec_face)
     X1, ok1 = _project_to_face(scene, light, P1, rec_face)
     ok = ok0 & ok1 & (np.linalg.norm(X1 - X0, axis=1) > Tolerances(eps).min_segment)
@@ -389,6 +395,68 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
     ep[rec_arc[:nsol][okk], 0] = X0[:nsol][okk]
     ep[rec_arc[:nsol][okk], 1] = X1[:nsol][okk]
     return arc_edge, arc_nodes, t0, t1, back.solid_face, end_b, ep, seg
+
+
+def _vertex_receivers(scene: Scene, sil, arc_edge, t0, t1, rec_arc, rec_face):
+    """(welded vertex, face) pairs, sorted, once each: the faces that the arcs ending at each
+    mesh vertex (node at t 0 or 1 of their silhouette edge) land on."""
+    ends = scene.edges[sil[arc_edge]]
+    o = np.argsort(rec_arc, kind="stable")
+    ra_s, rf_s = rec_arc[o], rec_face[o]
+    arcs = np.unique(rec_arc)
+    a = np.r_[arcs[t0[arcs] == 0.0], arcs[t1[arcs] == 1.0]]
+    v = scene.weld[np.r_[ends[arcs[t0[arcs] == 0.0], 0], ends[arcs[t1[arcs] == 1.0], 1]]]
+    lo = np.searchsorted(ra_s, a, "left")
+    cnt = np.searchsorted(ra_s, a, "right") - lo
+    return G.unique_pairs(np.repeat(v, cnt), rf_s[np.repeat(lo, cnt) + G.ragged_arange(cnt)])
+
+
+def _faces_at(vf, v: np.ndarray):
+    """(index into v, face) for the faces that ``vf`` (from :func:`_vertex_receivers`) gives
+    each vertex."""
+    vv, ff = vf
+    lo = np.searchsorted(vv, v, "left")
+    cnt = np.searchsorted(vv, v, "right") - lo
+    return np.repeat(np.arange(len(v)), cnt), ff[np.repeat(lo, cnt) + G.ragged_arange(cnt)]
+
+
+def _inherited_receivers(scene: Scene, sil, arc_edge, t0, t1, lit_arcs, vf):
+    """Receivers for the lit arcs that met none, from the arcs at their ends: an arc whose line
+    passes within eps beside a face's edge can miss that face (its line is moved eps/2 to the
+    free side, and Embree reports hits only), though the arc beside it, from the same mesh
+    vertex, lands on the face and the shadow outline goes on there. Each such arc gets the
+    faces that the other arcs ending at its end vertices (welded) land on (``vf``, from
+    :func:`_vertex_receivers`); its projection onto each of them is clipped by the split like
+    any segment. Returns (arc, face) pairs."""
+    ends = scene.edges[sil[arc_edge]]
+    at0, at1 = lit_arcs[t0[lit_arcs] == 0.0], lit_arcs[t1[lit_arcs] == 1.0]
+    oa = np.r_[at0, at1]
+    i, f = _faces_at(vf, scene.weld[np.r_[ends[at0, 0], ends[at1, 1]]])
+    return G.unique_pairs(oa[i], f)
+
+
+def _bare_edge_receivers(scene: Scene, sil, arc_edge, vf):
+    """Silhouette edges with no arc (their two end nodes merged: the edge is shorter than the
+    merge tolerance) and the faces that arcs at both of their end vertices land on: there the
+    edge's shadow joins the two arcs' ends, which a receiver farther from the light than the
+    edge sees farther apart than the split merges. Returns (silhouette edge index, face)."""
+    bare = np.setdiff1d(np.arange(len(sil)), arc_edge)
+    if bare.size == 0:
+        z = np.zeros(0, dtype=np.int64)
+        return z, z
+    ends = scene.edges[sil[bare]]
+    wa, wb = scene.weld[ends[:, 0]], scene.weld[ends[:, 1]]
+    # a chain of such edges (a corner split into bits shorter than the merge tolerance): its
+    # inner vertices take the faces of the chain's ends, a few bits away at most
+    for _ in range(3):
+        ia, fa = _faces_at(vf, wa)
+        ib, fb = _faces_at(vf, wb)
+        vf = G.unique_pairs(np.r_[vf[0], wb[ia], wa[ib]], np.r_[vf[1], fa, fb])
+    ia, fa = _faces_at(vf, wa)
+    ib, fb = _faces_at(vf, wb)
+    n = scene.n_faces + 1
+    both = np.intersect1d(ia * n + fa, ib * n + fb)
+    return bare[both // n], both % n
 
 
 def _receivers(tracer: Tracer, light, O: np.ndarray, short: np.ndarray | None = None):
