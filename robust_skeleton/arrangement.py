@@ -163,7 +163,7 @@ class Arrangement:
         nb = len(bc)
         onb = rec_item < nb  # records on a boundary item
         cl_e, cl_vid, split_e, split_t, pid_final = self._edge_vertices(
-            bc, rec_item[onb], rec_t[onb], rec_pid[onb], len(pt_face), edge_splits)
+            bc, rec_item[onb], rec_t[onb], rec_pid[onb], len(pt_face), edge_splits, pt_xy)
         # corners are original vertices
         pid_final[corner_pid] = sc.corner_verts[bc]
         rest = np.flatnonzero(pid_final < 0)
@@ -310,11 +310,11 @@ class Arrangement:
         rec_pid = np.concatenate(rec_pid + [bp])
         return it_face, pt_face, pt_xy, corner_pid, rec_item, rec_t, rec_pid
 
-    def _edge_vertices(self, bc, r_item, r_t, r_pid, n_pts, edge_splits):
+    def _edge_vertices(self, bc, r_item, r_t, r_pid, n_pts, edge_splits, pt_xy):
         """Boundary splits, global per scene edge and shared by every face using that edge, from
         the records on boundary items: the clusters of each edge (edge, output vertex id, sorted
         along the edges), the split vertices (edge, t), and the output id of every point on a
-        boundary (-1 for the others)."""
+        boundary (-1 for the others; ``pt_xy``: the points, in their faces' frames)."""
         sc, eps = self.scene, self.eps
         bcorner = bc[r_item]
         eid = sc.corner_edge[bcorner]
@@ -359,13 +359,19 @@ class Arrangement:
         cl_vid = np.where(
             has0, sc.edges[cl_e, 0], np.where(has1, sc.edges[cl_e, 1], n0 + split_ids)
         )
-        # point final ids: a point on several boundary edges takes the smallest id
+        # point final ids: a point on several boundary edges takes the nearest of their vertices
+        # (the smallest id among equally near ones): a point at a corner that is also within eps
+        # of the next edge, near that edge's other end (an edge shorter than 1.5 eps between
+        # them), is that corner, not the other end
         pid_final = np.full(n_pts, -1, dtype=np.int64)
-        cand = cl_vid[cl[inv_o[: len(eid)]]]
-        tmp = np.full(n_pts, np.iinfo(np.int64).max)
-        np.minimum.at(tmp, r_pid, cand)
-        hasb = tmp != np.iinfo(np.int64).max
-        pid_final[hasb] = tmp[hasb]
+        rc = cl[inv_o[: len(eid)]]
+        cand = cl_vid[rc]
+        t_item = np.where(fwd, cl_t[rc], 1.0 - cl_t[rc])
+        a2, b2 = self.c2d[bcorner], self.c2d[sc.corner_next[bcorner]]
+        dist = np.linalg.norm(a2 + (b2 - a2) * t_item[:, None] - pt_xy[r_pid], axis=1)
+        o2 = np.lexsort((cand, dist, r_pid))
+        first = o2[G.group_starts(r_pid[o2])]
+        pid_final[r_pid[first]] = cand[first]
         return cl_e, cl_vid, cl_e[is_split], cl_t[is_split], pid_final
 
     def _constraint_edges(self, verts: Vertices, c_face, c_item, c_t, c_pid):
