@@ -238,17 +238,17 @@ class Scene:
     # ----------------------------------------------------------------- triangles
     @cached_property
     def face_convex(self) -> np.ndarray:
+        """Per face: no corner turns the other way (triangles always; only the corners of
+        larger faces are looked at)."""
+        big = self.face_sizes > 3
+        c = np.flatnonzero(big[self.corner_face])
         P = self.corner_2d()
-        nx = self.corner_next
-        pv = self.corner_prev
-        e1 = P - P[pv]
-        e2 = P[nx] - P
+        e1 = P[c] - P[self.corner_prev[c]]
+        e2 = P[self.corner_next[c]] - P[c]
         cr = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
         scale = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
         concave = cr < -1e-12 * scale
-        bad = np.zeros(self.n_faces, dtype=bool)
-        np.logical_or.at(bad, self.corner_face, concave)
-        return ~bad
+        return np.bincount(self.corner_face[c[concave]], minlength=self.n_faces) == 0
 
     @cached_property
     def triangles(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
