@@ -92,7 +92,7 @@ def one(name: str, light: str, profile: bool = False) -> dict:
         scene=name, light=light, faces=sc.n_faces, sil=st["silhouette_edges"], nodes=st["nodes"],
         arcs=st["arcs"], out=st["faces_out"], phases=st["seconds"], total=total,
         peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, floor=floor,
-        single_ray=st.get("single_ray_regions", 0),
+        single_ray=st.get("single_ray_regions", 0), by_cell=st.get("cell_regions", 0), rays=st.get("rays", 0),
         profile=_profile_rows(prof) if prof is not None else None,
     )
 
@@ -170,11 +170,12 @@ def main(argv):
               f"{r['total'] / r['floor']:.0f}x |")
     # what came out, to compare runs of different code: counts, lit area, a hash of the arrays
     if rows:
-        print("\n| scene | light | faces out | lit faces | lit area | total area | output digest |")
-        print("|---|---|---|---|---|---|---|")
+        print("\n| scene | light | faces out | lit faces | lit area | total area | output digest | "
+              "pieces decided by 1-2 rays (by their cell) | rays |")
+        print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['scene']} | {r['light']} | {r['out']} | {r['lit_faces']} | {r['lit_area']:.6f} | "
-              f"{r['area']:.6f} | {r['digest']} |")
+              f"{r['area']:.6f} | {r['digest']} | {r['single_ray']} ({r['by_cell']}) | {r['rays']} |")
     if studies:
         print("\n| scene | study steps | faces out | " + " | ".join(phases)
               + " | study s | peak MB | single sun s (its faces out) | study / single | digest |")

@@ -96,7 +96,40 @@ def region_neighbours(
     within eps: pieces whose rays graze (near a smooth mesh's terminator) may still differ, so
     the classifier uses these pairs to cross-check clear rays, never to share a vote."""
     smooth = smooth_edges(scene, eps, sides, segs)
-    return neighbours_on_edges(scene, eps, smooth, edge_intervals(scene, regions, verts, smooth))
+    # two faces that receive no segment and are one region each: their one interval on a
+    # smooth edge between them is the whole edge, so they pair up when the edge is longer than
+    # the two margins; the intervals are looked at only on the other smooth edges
+    E = scene.edges
+    nf = scene.n_faces
+    whole = np.bincount(regions.face, minlength=nf) == 1
+    whole[segs.face] = False
+    reg_of = np.full(nf, -1)
+    reg_of[regions.face] = np.arange(len(regions.face))
+    wid, f0, f1, e0, e1 = _two_faces(scene, smooth)
+    V = scene.vertices
+    L = np.maximum(np.linalg.norm(V[E[e0, 1]] - V[E[e0, 0]], axis=1),
+                   np.linalg.norm(V[E[e1, 1]] - V[E[e1, 0]], axis=1))
+    direct = whole[f0] & whole[f1]
+    fast = direct & (L > 2 * Tolerances(eps).merge_points)
+    rest = smooth.copy()
+    rest[wid[direct]] = False
+    near = np.zeros(nf, bool)
+    near[f0[~direct]] = near[f1[~direct]] = True
+    idx = np.flatnonzero(near[regions.face])
+    a, b = neighbours_on_edges(scene, eps, rest, edge_intervals(scene, _subset(regions, idx), verts, rest))
+    ra, rb = reg_of[f0[fast]], reg_of[f1[fast]]
+    return G.unique_pairs(np.r_[idx[a], np.minimum(ra, rb)], np.r_[idx[b], np.maximum(ra, rb)])
+
+
+def _two_faces(scene, smooth: np.ndarray):
+    """Per welded edge flagged in ``smooth`` (each of exactly two faces' corners): the edge, its
+    two faces, and the scene edges of their corners on it."""
+    cw_all = scene.welded_edge[scene.corner_edge]
+    okc = np.flatnonzero(cw_all >= 0)
+    sel = okc[smooth[cw_all[okc]]]
+    o = sel[np.argsort(cw_all[sel], kind="stable")]
+    pair = scene.corner_face[o].reshape(-1, 2)
+    return cw_all[o[::2]], pair[:, 0], pair[:, 1], scene.corner_edge[o[::2]], scene.corner_edge[o[1::2]]
 
 
 def manifold_edges(scene) -> np.ndarray:
@@ -236,31 +269,38 @@ def _on_smooth_edges(scene, regions: Regions, verts, smooth: np.ndarray, fe_s: n
 
 
 def classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr,
-             neighbours=None) -> tuple[np.ndarray, int]:
-    """Lit flag per region, and how many regions clear rays decided without the full vote.
+             neighbours=None) -> tuple[np.ndarray, int, int]:
+    """Lit flag per region, how many regions clear rays decided without the full vote, and how
+    many of those their cell decided.
 
-    With ``neighbours`` (pairs from :func:`region_neighbours`), every region not seen edge-on
-    first casts one ray from a jittered inner point (off its longest edge). A clear ray (blocked
-    by a face outright or through one of its edges, or passing farther than eps from every
-    surface) decides its region when a neighbour's clear ray agrees; a region that no neighbour
-    confirms casts a second ray (off its second longest edge), and two clear rays that agree
-    decide it. A decided region that a decided neighbour contradicts is not decided (a boundary
-    missing between them, or a ray Embree let through a crack). Grazing rays, such
-    contradictions and all other regions go to the full vote of :func:`classify_regions`, so
-    that no graze, and no single ray, decides a region on its own."""
+    With ``neighbours`` (pairs from :func:`region_neighbours`), regions joined by them form
+    cells (:func:`cells`), and a cell of many regions is decided by a few of its regions' rays
+    (:func:`_cell_states`); a decided cell counts as confirmed for each of its regions. Every
+    other region not seen edge-on first casts one ray from a jittered inner point (off its
+    longest edge). A clear ray (blocked by a face outright or through one of its edges, or
+    passing farther than eps from every surface) decides its region when a neighbour's clear
+    ray agrees; a region that no neighbour confirms casts a second ray (off its second longest
+    edge), and two clear rays that agree decide it. A decided region that a decided neighbour
+    contradicts is not decided (a boundary missing between them, or a ray Embree let through a
+    crack). Grazing rays, such contradictions and all other regions go to the full vote of
+    :func:`classify_regions`, so that no graze, and no single ray, decides a region on its own."""
     n_reg = len(regions.face)
     lit = np.zeros(n_reg, bool)
     todo = np.ones(n_reg, bool)
-    n_fast = 0
+    n_fast = n_cell = 0
     if neighbours is not None and n_reg:
         f = regions.face
         a, b = neighbours
         cand = ~light.edge_on(scene.face_normals[f], scene.face_centroid[f], scene.face_diameter[f], eps,
                               wide=True)
-        first = _clear_rays(scene, light, eps, tracer, regions, verts, arr, cand, 0)
+        # cells: a few rays decide a whole cell of pieces; the others cast their own
+        flood = _cell_states(scene, light, eps, tracer, regions, verts, arr, a, b, cand)
+        first = np.where(flood >= 0, flood, -1)
+        own = cand & (flood < 0)
+        first[own] = _clear_rays(scene, light, eps, tracer, regions, verts, arr, own, 0)[own]
         # confirmed: a neighbour's first ray agrees
         agree = (first[a] >= 0) & (first[a] == first[b])
-        confirmed = np.zeros(n_reg, bool)
+        confirmed = flood >= 0
         confirmed[a[agree]] = confirmed[b[agree]] = True
         state = np.where(confirmed, first, -1)
         second = (first >= 0) & ~confirmed
@@ -274,12 +314,66 @@ def classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr,
         lit[take] = state[take] == 1
         todo &= ~take
         n_fast = int(take.sum())
+        n_cell = int((take & (flood >= 0)).sum())
     # the full vote, in chunks of regions (its memory grows with the rays of a chunk; every
     # region's vote is its own)
     sub = np.flatnonzero(todo)
     for sl in G.weight_chunks(np.diff(regions.offsets)[sub], 200_000):
         lit[sub[sl]] = classify_regions(scene, light, eps, tracer, _subset(regions, sub[sl]), verts, arr)
-    return lit, n_fast
+    return lit, n_fast, n_cell
+
+
+def cells(scene, light, eps: float, regions: Regions, a: np.ndarray, b: np.ndarray,
+          cand: np.ndarray) -> np.ndarray:
+    """Cell label per region (-1: none): components of the neighbour pairs (a, b) whose two
+    regions are candidates and lie on faces the light meets at more than
+    ``Tolerances.cell_cos``. Across a smooth edge with no boundary on it the state cannot
+    change, except within eps where rays graze; such faces are left out."""
+    n_reg = len(regions.face)
+    f = regions.face
+    cos = np.abs(U.rowdot(scene.face_normals[f], light.travel(scene.face_centroid[f])))
+    ok = cand & (cos > Tolerances(eps).cell_cos)
+    link = ok[a] & ok[b]
+    lab = G.components(n_reg, a[link], b[link])
+    return np.where(ok, lab, -1)
+
+
+def _cell_states(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr, a, b, cand):
+    """State per region decided by its cell (-1: not decided so): a cell of at least
+    ``Tolerances.cell_min`` regions casts the clear rays of max(cell_votes, size / cell_stride)
+    of its regions, drawn at random (reproducibly); when at least cell_votes are clear and all
+    clear ones agree, the cell takes that state (a ray that grazes says nothing). A cell where
+    two clear rays disagree (a boundary missing inside it) leaves every region its own rays."""
+    tol = Tolerances(eps)
+    n_reg = len(regions.face)
+    out = np.full(n_reg, -1, dtype=np.int64)
+    lab = cells(scene, light, eps, regions, a, b, cand)
+    mem = np.flatnonzero(lab >= 0)
+    if not mem.size:
+        return out
+    _, cid, size = np.unique(lab[mem], return_inverse=True, return_counts=True)
+    cid = cid.reshape(-1)
+    big = size >= tol.cell_min
+    votes = np.maximum(tol.cell_votes, -(-size // tol.cell_stride))
+    rng = np.random.default_rng(20261217)
+    o = np.lexsort((rng.random(len(mem)), cid))
+    rank = np.arange(len(o)) - G.offsets_from_sizes(size)[:-1][cid[o]]
+    pick = np.zeros(n_reg, bool)
+    rep = mem[o[(rank < votes[cid[o]]) & big[cid[o]]]]
+    pick[rep] = True
+    if not rep.size:
+        return out
+    st = _clear_rays(scene, light, eps, tracer, regions, verts, arr, pick, 0)[rep]
+    c = cid[np.searchsorted(mem, rep)]
+    n_c = len(size)
+    clear = np.bincount(c, weights=st >= 0, minlength=n_c)
+    n_lit = np.bincount(c, weights=st == 1, minlength=n_c)
+    n_rep = np.bincount(c, minlength=n_c)
+    decided = big & (clear >= np.minimum(tol.cell_votes, n_rep)) & ((n_lit == 0) | (n_lit == clear))
+    state = np.where(n_lit > 0, 1, 0)
+    take = decided[cid]
+    out[mem[take]] = state[cid[take]]
+    return out
 
 
 def _clear_rays(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr, only, rank):

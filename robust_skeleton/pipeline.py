@@ -164,7 +164,7 @@ def _pieces(scene: Scene, lights: list, eps: float, timer, validate_nodes: bool 
     with timer("classify"):
         regions = regions_of(scene, cyc, verts, arr, island_faces)
         lit = np.zeros((len(regions.face), len(lights)), bool)
-        n_fast = 0
+        n_fast = n_cell = 0
         if len(lights) > 1:
             areas = region_areas(scene, regions, verts, arr)
             shared = _shared_edges(scene, regions, verts, arr, areas)
@@ -172,11 +172,12 @@ def _pieces(scene: Scene, lights: list, eps: float, timer, validate_nodes: bool 
             timer.report("classify", k, len(lights))
             if len(lights) == 1:
                 nbrs = region_neighbours(scene, eps, sides_l[k], segs_l[k], regions, verts)
-                lit[:, k], nf = classify(scene, light, eps, tracer, regions, verts, arr, nbrs)
+                lit[:, k], nf, nc = classify(scene, light, eps, tracer, regions, verts, arr, nbrs)
             else:
-                lit[:, k], nf = _classify_step(scene, light, eps, tracer, regions, verts, arr,
-                                               sides_l[k], segs_l[k], shared, on_light[k], areas)
+                lit[:, k], nf, nc = _classify_step(scene, light, eps, tracer, regions, verts, arr,
+                                                   sides_l[k], segs_l[k], shared, on_light[k], areas)
             n_fast += nf
+            n_cell += nc
     with timer("merge"):
         regions, lit = merge_equal(arr, graph, verts, cyc, regions, lit)
         regions, lit = restore_missing(scene, lights, eps, tracer, regions, lit, verts, arr)
@@ -195,6 +196,7 @@ def _pieces(scene: Scene, lights: list, eps: float, timer, validate_nodes: bool 
         triangulated_island_faces=int(len(island_faces)),
         fallback_faces=int(len(bad)),
         single_ray_regions=n_fast,
+        cell_regions=n_cell,
     )
     return _Pieces(scene, back_map, tracer, iel, arr, regions, lit, verts, sks, counts)
 
@@ -390,8 +392,8 @@ def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, 
     sa, sb = to_sub[a], to_sub[b]
     keep = (sa != sb) & (sa >= 0) & (sb >= 0)
     nbrs = G.unique_pairs(np.minimum(sa, sb)[keep], np.maximum(sa, sb)[keep])
-    lit_sub, n_fast = classify(scene, light, eps, tracer, with_whole(_subset(regions, rep[solo])),
-                               verts, arr, nbrs)
+    lit_sub, n_fast, n_cell = classify(scene, light, eps, tracer,
+                                       with_whole(_subset(regions, rep[solo])), verts, arr, nbrs)
     face_lit = np.zeros(scene.n_faces, bool)
     face_lit[whole] = lit_sub[len(solo):]
     lit = face_lit[regions.face]
@@ -399,7 +401,7 @@ def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, 
     cell_lit[solo] = lit_sub[:len(solo)]
     cell_lit = cell_lit[stand]
     lit[own] = cell_lit[cell]
-    return lit, n_fast
+    return lit, n_fast, n_cell
 
 
 def _union(segs_l: list):

@@ -29,6 +29,17 @@ class Tolerances:
     # rounds of handing a sun study's sliver cells a neighbour's state through other slivers
     # (one per sliver of the longest chain; slivers still without one are classified by rays)
     sliver_rounds: int = 16
+    # cells of the classifier: pieces joined by smooth edges (no boundary runs along or across
+    # them) share one state, except where rays graze (near a terminator, within eps the state
+    # can still change); only pieces whose face is lit at more than this |cos| join a cell
+    # (classify)
+    cell_cos: float = 0.2
+    # a cell of at least cell_min pieces is decided by max(cell_votes, size / cell_stride) of
+    # its pieces' rays, all clear and agreeing; any other outcome leaves every piece its own
+    # rays (classify)
+    cell_min: int = 8
+    cell_votes: int = 4
+    cell_stride: int = 16
     # rounds of pruning dangling edges before tracing cycles; one round per edge of the longest
     # dangling chain, so hitting this cap is an error (arrangement)
     prune_rounds: int = 10000

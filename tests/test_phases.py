@@ -334,3 +334,56 @@ def test_cycles_traced_in_chunks_equal_one_pass():
         cut = arr.cycles(graph, verts, max_edges=max_edges)
         for k in one.__dataclass_fields__:
             assert np.array_equal(getattr(one, k), getattr(cut, k)), (max_edges, k)
+
+
+def _bumpy_ground(b: Builder, n: int = 24):
+    """A welded triangle grid over [-3, 3]^2 with gentle bumps (every face lit at more than
+    the cells' angle, so that they join cells)."""
+    i0 = len(b.V)
+    b.grid(-3, -3, 3, 3, n, n, tri=True)
+    for k in range(i0, len(b.V)):
+        x, y, _ = b.V[k]
+        b.V[k][2] = 0.15 * np.sin(1.3 * x) * np.cos(0.9 * y)
+
+
+def test_cells_of_smooth_faces_are_decided_by_a_few_rays():
+    """A bumpy welded ground under a box on posts: the pieces joined across smooth edges with no
+    boundary form cells (the lit ground around the shadow, the shadow itself), each decided by
+    a few of its pieces' rays. Every piece still agrees with the oracle, and most were decided
+    by their cell."""
+    b = Builder()
+    _bumpy_ground(b)
+    b.box((-1.0, -0.8, 0.9), (0.7, 0.9, 1.3))
+    for x, y in ((-0.9, -0.7), (0.6, -0.7), (-0.9, 0.8), (0.6, 0.8)):
+        b.box((x - 0.05, y - 0.05, -0.3), (x + 0.05, y + 0.05, 0.95))
+    sc, res = _judge(b, (0.35, 0.25, -1.0))
+    assert res.stats["cell_regions"] > 0.8 * 2 * 24 * 24, res.stats  # of the ground's 1,152 faces
+
+
+def test_a_cell_whose_rays_disagree_is_not_flooded():
+    """Cells are only a way to cast fewer rays: when a cell's rays disagree (a boundary missing
+    inside it) every region keeps its own rays. A flat grid half under a plate, its faces
+    chained into one cell on purpose: every face gets its true state and none is decided by
+    the cell; the lit faces alone chained: all decided by their cell."""
+    from robust_skeleton.arrangement import Arrangement
+    from robust_skeleton.classify import classify
+    from robust_skeleton.skeleton import Segments
+
+    b = Builder()
+    b.grid(-2, -2, 2, 2, 16, 16)
+    _plate(b, -3, -3, 0, 3, 1.0)  # its edge lies on the grid line x = 0
+    V, F = b.arrays()
+    sc = Scene.from_polygons(V, F)
+    eps = 1e-5 * sc.diagonal
+    sun = Sun(DOWN)
+    z = np.zeros(0, dtype=np.int64)
+    regions, verts = _regions_of(sc, sun, Segments(z, np.zeros((0, 3)), np.zeros((0, 3))), eps)
+    ground = np.flatnonzero(regions.face < 256)
+    truth = sc.face_centroid[regions.face[ground], 0] > 0
+    arr, tracer = Arrangement(sc, eps), Tracer(sc, eps)
+    chain = (ground[:-1], ground[1:])
+    lit, n_fast, n_cell = classify(sc, sun, eps, tracer, regions, verts, arr, chain)
+    assert (lit[ground] == truth).all() and n_cell == 0
+    lit_g = ground[truth]
+    lit, n_fast, n_cell = classify(sc, sun, eps, tracer, regions, verts, arr, (lit_g[:-1], lit_g[1:]))
+    assert (lit[ground] == truth).all() and n_cell == len(lit_g)
