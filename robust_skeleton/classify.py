@@ -188,23 +188,16 @@ def neighbours_on_edges(scene, eps: float, smooth: np.ndarray,
     if not len(w):
         z = np.zeros(0, np.int64)
         return z, z
-    cw_all = scene.welded_edge[scene.corner_edge]
-    okc = cw_all >= 0
     flip = scene.weld[E[e, 0]] > scene.weld[E[e, 1]]
     tu, tv = np.where(flip, 1 - tu, tu), np.where(flip, 1 - tv, tv)
     lo, hi = np.minimum(tu, tv), np.maximum(tu, tv)
     L = np.linalg.norm(V[E[e, 1]] - V[E[e, 0]], axis=1)
     margin = Tolerances(eps).merge_points / np.maximum(L, 1e-300)
     # the other face of each smooth welded edge
-    cws = cw_all[okc]
-    cfs = scene.corner_face[okc]
-    sm = smooth[cws]
-    o = np.argsort(cws[sm], kind="stable")
-    pair = cfs[sm][o].reshape(-1, 2)
-    wid = cws[sm][o][::2]
+    wid, f0, f1, _, _ = _two_faces(scene, smooth)
     other = np.full(len(smooth), -1)
     first = np.full(len(smooth), -1)
-    first[wid], other[wid] = pair[:, 0], pair[:, 1]
+    first[wid], other[wid] = f0, f1
     g = np.where(f == first[w], other[w], first[w])
     # intervals sorted by (welded edge, face, start): look up the other face's interval holding
     # each interval's middle, at least margin inside it
