@@ -351,13 +351,13 @@ def _cell_states(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr
     rng = np.random.default_rng(20261217)
     o = np.lexsort((rng.random(len(mem)), cid))
     rank = np.arange(len(o)) - G.offsets_from_sizes(size)[:-1][cid[o]]
-    pick = np.zeros(n_reg, bool)
-    rep = mem[o[(rank < votes[cid[o]]) & big[cid[o]]]]
-    pick[rep] = True
+    sel = o[(rank < votes[cid[o]]) & big[cid[o]]]
+    rep, c = mem[sel], cid[sel]
     if not rep.size:
         return out
+    pick = np.zeros(n_reg, bool)
+    pick[rep] = True
     st = _clear_rays(scene, light, eps, tracer, regions, verts, arr, pick, 0)[rep]
-    c = cid[np.searchsorted(mem, rep)]
     n_c = len(size)
     clear = np.bincount(c, weights=st >= 0, minlength=n_c)
     n_lit = np.bincount(c, weights=st == 1, minlength=n_c)

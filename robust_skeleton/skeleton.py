@@ -406,14 +406,13 @@ def _vertex_receivers(scene: Scene, sil, arc_edge, t0, t1, rec_arc, rec_face):
     arcs = np.unique(rec_arc)
     a = np.r_[arcs[t0[arcs] == 0.0], arcs[t1[arcs] == 1.0]]
     v = scene.weld[np.r_[ends[arcs[t0[arcs] == 0.0], 0], ends[arcs[t1[arcs] == 1.0], 1]]]
-    lo = np.searchsorted(ra_s, a, "left")
-    cnt = np.searchsorted(ra_s, a, "right") - lo
-    return G.unique_pairs(np.repeat(v, cnt), rf_s[np.repeat(lo, cnt) + G.ragged_arange(cnt)])
+    i, f = _faces_at((ra_s, rf_s), a)
+    return G.unique_pairs(v[i], f)
 
 
 def _faces_at(vf, v: np.ndarray):
-    """(index into v, face) for the faces that ``vf`` (from :func:`_vertex_receivers`) gives
-    each vertex."""
+    """(index into v, face) for the faces that ``vf`` (keys sorted, faces; such as the pairs of
+    :func:`_vertex_receivers`) gives each key in v."""
     vv, ff = vf
     lo = np.searchsorted(vv, v, "left")
     cnt = np.searchsorted(vv, v, "right") - lo
