@@ -380,6 +380,9 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
     vf = _vertex_receivers(scene, sil, arc_edge, t0, t1, rec_arc, rec_face)
     ia, fa = _inherited_receivers(scene, sil, arc_edge, t0, t1, np.setdiff1d(fwd_idx, rec_arc), vf)
     rec_arc, rec_face = np.r_[rec_arc, ia], np.r_[rec_face, fa]
+    short = np.flatnonzero(lit & (L <= Tolerances(eps).short_arc))
+    sa, sf = _short_arc_receivers(arc_edge, short, rec_arc, rec_face)
+    rec_arc, rec_face = np.r_[rec_arc, sa], np.r_[rec_face, sf]
     P0 = A[rec_arc] + (B - A)[rec_arc] * t0[rec_arc, None]
     P1 = A[rec_arc] + (B - A)[rec_arc] * t1[rec_arc, None]
     be, bf = _bare_edge_receivers(scene, sil, arc_edge, vf)
@@ -432,6 +435,39 @@ def _inherited_receivers(scene: Scene, sil, arc_edge, t0, t1, lit_arcs, vf):
     oa = np.r_[at0, at1]
     i, f = _faces_at(vf, scene.weld[np.r_[ends[at0, 0], ends[at1, 1]]])
     return G.unique_pairs(oa[i], f)
+
+
+def _short_arc_receivers(arc_edge, short, rec_arc, rec_face, rounds: int = 3):
+    """Receivers for short lit arcs from the arcs beside them on their silhouette edge: the line
+    of an arc between two nodes a few eps apart passes within a few eps of the edge that one of
+    them was cut at, and can land on the face beyond it (or, moved eps/2 to the free side, on
+    the face beside it) while the arc before it lands on the face that the edge bounds; there
+    the outline on that face would stop a few eps short of its edge. Each short arc also gets
+    the faces of its neighbours (chains of short arcs: ``rounds`` steps); a projection that
+    lands inside a face it does not bound is a dangling end that the split prunes. Returns new
+    (arc, face) pairs."""
+    z = np.zeros(0, dtype=np.int64)
+    if short.size == 0 or rec_arc.size == 0:
+        return z, z
+    pa, pf = G.unique_pairs(rec_arc, rec_face)  # sorted by arc, as _faces_at needs
+    n0 = len(pa)
+    for _ in range(rounds):
+        na, nf = [pa], [pf]
+        for nb in (short - 1, short + 1):
+            ok = (nb >= 0) & (nb < len(arc_edge))
+            ok[ok] = arc_edge[nb[ok]] == arc_edge[short[ok]]
+            i, f = _faces_at((pa, pf), nb[ok])
+            na.append(short[ok][i])
+            nf.append(f)
+        n = len(pa)
+        pa, pf = G.unique_pairs(np.concatenate(na), np.concatenate(nf))
+        if len(pa) == n:
+            break
+    if len(pa) == n0:
+        return z, z
+    n = int(max(pf.max(), rec_face.max())) + 1
+    new = ~np.isin(pa * n + pf, rec_arc * n + rec_face)
+    return pa[new], pf[new]
 
 
 def _bare_edge_receivers(scene: Scene, sil, arc_edge, vf):
