@@ -125,9 +125,12 @@ def _pair_elements(scene: Scene, eps: float, tn: np.ndarray, off: np.ndarray, w:
     rnd = 1e-6 * eps
     vi = np.flatnonzero(vpair)
     keep = np.ones(len(a), bool)
-    for T_, n_, sh in ((a, b, match[vi].any(2)), (b, a, match[vi].any(1))):
+    for T_, n_, ax in ((a, b, 2), (b, a, 1)):  # the second side only for the pairs the first kept
+        sh = match[vi].any(ax)
         dd = np.einsum("mkj,mj->mk", tv[T_[vi]], tn[n_[vi]]) - off[n_[vi], None]
-        keep[vi[((dd > rnd) | sh).all(1) | ((dd < -rnd) | sh).all(1)]] = False
+        out = ((dd > rnd) | sh).all(1) | ((dd < -rnd) | sh).all(1)
+        keep[vi[out]] = False
+        vi = vi[~out]
     a, b, match, vp = a[keep], b[keep], match[keep], vpair[keep]
     A, B, nA, nB = tv[a], tv[b], tn[a], tn[b]
     thr = np.where(vp, rnd, eps)
