@@ -70,6 +70,46 @@ def pack_keys(*cols: np.ndarray, bounds: tuple[int, ...]) -> np.ndarray:
     return inv.reshape(-1).astype(np.int64)
 
 
+def _row_hash(X: np.ndarray) -> np.ndarray:
+    """A 64-bit hash of each row's bit patterns (float64, C-contiguous)."""
+    bits = X.view(np.uint64)
+    h = np.zeros(len(X), dtype=np.uint64)
+    for c in range(X.shape[1]):
+        h = (h ^ bits[:, c]) * np.uint64(0x9E3779B97F4A7C15)
+        h ^= h >> np.uint64(29)
+    return h
+
+
+def first_of_equal_rows(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of X (floats) equal value for value, grouped: the index of each group's first row
+    (in the order first seen) and each row's group (an index into the first array). Like
+    np.unique with axis=0, its groups re-ordered by first occurrence: a sort of one 64-bit hash
+    per row, checked row by row (on a hash collision, a lexsort of the columns)."""
+    n = len(X)
+    if n == 0:
+        z = np.zeros(0, dtype=np.int64)
+        return z, z
+    Xn = np.ascontiguousarray(X, dtype=np.float64) + 0.0  # -0.0 becomes 0.0, as np.unique sees it
+    h = _row_hash(Xn)
+    o = np.argsort(h, kind="stable")  # stable: each group's first row comes first
+    Xs = Xn[o]
+    same = (Xs[1:] == Xs[:-1]).all(1)
+    hs = h[o]
+    if (same != (hs[1:] == hs[:-1])).any():  # two different rows share a hash
+        o = np.lexsort(Xn.T[::-1])
+        Xs = Xn[o]
+        same = (Xs[1:] == Xs[:-1]).all(1)
+    new = np.r_[True, ~same]
+    grp = np.cumsum(new) - 1
+    firsts = o[new]
+    order = np.argsort(firsts)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    inv = np.empty(n, dtype=np.int64)
+    inv[o] = rank[grp]
+    return firsts[order], inv
+
+
 def point_segment_distance(P: np.ndarray, A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Distance from points P to segments AB (row by row, any dimension) and the parameter of the
     closest point along AB, clipped to [0, 1]."""

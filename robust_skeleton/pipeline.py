@@ -410,14 +410,9 @@ def _union(segs_l: list):
     face = np.concatenate([s.face for s in segs_l])
     p0 = np.concatenate([s.p0 for s in segs_l])
     p1 = np.concatenate([s.p1 for s in segs_l])
-    _, first, inv = np.unique(np.c_[face, p0, p1], axis=0, return_index=True, return_inverse=True)
-    order = np.argsort(first)  # the union in first-seen order
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    idx = rank[inv.reshape(-1)]
+    f, idx = G.first_of_equal_rows(np.c_[face, p0, p1])  # the union in first-seen order
     bounds = np.cumsum([0] + [len(s.face) for s in segs_l])
     member = [idx[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
-    f = first[order]
     return Segments(face[f], p0[f], p1[f]), member
 
 

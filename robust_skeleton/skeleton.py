@@ -268,8 +268,7 @@ def build_skeleton(
     )
     # one copy of each: a face met at an edge or corner receives an arc both as a coincident
     # receiver and from the spill across that edge, the same projection twice
-    _, first = np.unique(np.c_[segs.face, segs.p0, segs.p1], axis=0, return_index=True)
-    first = np.sort(first)
+    first, _ = G.first_of_equal_rows(np.c_[segs.face, segs.p0, segs.p1])
     segs = Segments(segs.face[first], segs.p0[first], segs.p1[first])
     sk = Skeleton(
         E[sil], sil, node_edge, node_t, node_point, node_kind, node_other, node_ngen, occ,

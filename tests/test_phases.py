@@ -7,6 +7,7 @@ independent oracle."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from robust_skeleton import Scene, Sun, compute_shadows
 from robust_skeleton.classify import shadow_rays
@@ -387,3 +388,27 @@ def test_a_cell_whose_rays_disagree_is_not_flooded():
     lit_g = ground[truth]
     lit, n_fast, n_cell = classify(sc, sun, eps, tracer, regions, verts, arr, (lit_g[:-1], lit_g[1:]))
     assert (lit[ground] == truth).all() and n_cell == len(lit_g)
+
+
+@pytest.mark.parametrize("collide", [False, True])
+def test_equal_rows_group_like_numpy_unique(collide, monkeypatch):
+    """grouping.first_of_equal_rows (the dedup of boundary segments) groups rows as np.unique
+    with axis=0 does, groups in first-seen order; signed zeros are one value. ``collide``: every
+    row gets one hash, so the collision fallback runs."""
+    from robust_skeleton import grouping
+    from robust_skeleton.grouping import first_of_equal_rows
+
+    if collide:
+        monkeypatch.setattr(grouping, "_row_hash", lambda X: np.zeros(len(X), np.uint64))
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        X = rng.integers(-2, 3, (int(rng.integers(1, 200)), 7)).astype(float)
+        X[X == 0] = np.where(rng.random(int((X == 0).sum())) < 0.5, 0.0, -0.0)
+        first, inv = first_of_equal_rows(X)
+        _, f2, inv2 = np.unique(X, axis=0, return_index=True, return_inverse=True)
+        order = np.argsort(f2)
+        rank = np.empty_like(order)
+        rank[order] = np.arange(len(order))
+        assert (first == f2[order]).all()
+        assert (inv == rank[inv2.reshape(-1)]).all()
+        assert (X[first][inv] == X).all()
