@@ -379,6 +379,8 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
     vf = _vertex_receivers(scene, sil, arc_edge, t0, t1, rec_arc, rec_face)
     ia, fa = _inherited_receivers(scene, sil, arc_edge, t0, t1, np.setdiff1d(fwd_idx, rec_arc), vf)
     rec_arc, rec_face = np.r_[rec_arc, ia], np.r_[rec_face, fa]
+    na, nf = _unmoved_receivers(tracer, light, M, fwd_idx[end_face < 0], eps)
+    rec_arc, rec_face = np.r_[rec_arc, na], np.r_[rec_face, nf]
     short = np.flatnonzero(lit & (L <= Tolerances(eps).short_arc))
     sa, sf = _short_arc_receivers(arc_edge, short, rec_arc, rec_face)
     rec_arc, rec_face = np.r_[rec_arc, sa], np.r_[rec_face, sf]
@@ -434,6 +436,23 @@ def _inherited_receivers(scene: Scene, sil, arc_edge, t0, t1, lit_arcs, vf):
     oa = np.r_[at0, at1]
     i, f = _faces_at(vf, scene.weld[np.r_[ends[at0, 0], ends[at1, 1]]])
     return G.unique_pairs(oa[i], f)
+
+
+def _unmoved_receivers(tracer: Tracer, light, M: np.ndarray, arcs: np.ndarray, eps: float):
+    """Receivers for lit arcs whose line, moved eps/2 to the free side, meets no face: the faces
+    that the arc's own middle line (through M, traced from eps on, past the silhouette's faces)
+    meets or grazes. The moved line can pass just beyond the edge of a face that the arc's
+    shadow reaches a few eps inside that edge (a face met at a grazing angle stretches the
+    eps/2 move by 1/cos: a roof slope at |cos| 0.16, the shadow 1.6 eps inside its lower edge),
+    and the outline there would stay open. Returns (arc, face) pairs."""
+    if arcs.size == 0:
+        z = np.zeros(0, dtype=np.int64)
+        return z, z
+    P = M[arcs]
+    tr = tracer.trace(P, light.travel(P), Tolerances(eps).ray_start, np.inf)
+    hit = np.flatnonzero(tr.solid_face >= 0)
+    a, f = G.unique_pairs(np.r_[hit, tr.graze_ray], np.r_[tr.solid_face[hit], tr.graze_face])
+    return arcs[a], f
 
 
 def _short_arc_receivers(arc_edge, short, rec_arc, rec_face, rounds: int = 3):
