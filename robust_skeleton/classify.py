@@ -150,15 +150,23 @@ def smooth_edges(scene, eps: float, sides, segs) -> np.ndarray:
     okc = cw_all >= 0
     mult = np.bincount(cw_all[okc], minlength=len(pos))
     smooth = (mult == 2) & (pos == 1) & (neg == 1)
-    # a segment lying along a face edge: a boundary there, which no region edge shows
+    # a segment running along a face edge over more than a point: a boundary there, which no
+    # region edge shows. The segment may lie inside the edge, hold the edge (a segment along two
+    # collinear edges of a face, at a T-vertex), or overlap one end of it.
+    m = Tolerances(eps).merge_points
     k = scene.face_sizes[segs.face]
     for sl in G.weight_chunks(k):  # every segment against every edge of its face
         rs = np.repeat(np.arange(sl.start, sl.stop), k[sl])
         c = scene.face_offsets[segs.face[rs]] + G.ragged_arange(k[sl])
         a, b = V[scene.corner_verts[c]], V[scene.corner_verts[scene.corner_next[c]]]
-        d0, _ = G.point_segment_distance(segs.p0[rs], a, b)
-        d1, _ = G.point_segment_distance(segs.p1[rs], a, b)
-        along = np.maximum(d0, d1) <= Tolerances(eps).merge_points
+        s0, s1 = segs.p0[rs], segs.p1[rs]
+        pts = (s0, s1, a, b)
+        on = (G.point_segment_distance(s0, a, b)[0] <= m, G.point_segment_distance(s1, a, b)[0] <= m,
+              G.point_segment_distance(a, s0, s1)[0] <= m, G.point_segment_distance(b, s0, s1)[0] <= m)
+        # points near both the segment and the edge; two of them apart cover what lies between
+        along = on[0] & on[1]
+        for i, j in ((2, 3), (0, 2), (0, 3), (1, 2), (1, 3)):
+            along |= on[i] & on[j] & (np.linalg.norm(pts[i] - pts[j], axis=1) > m)
         smooth[cw_all[c[along & okc[c]]]] = False
     return smooth
 
