@@ -6,6 +6,8 @@ import numpy as np
 
 from . import grouping as G
 
+norm = G.row_norm
+
 
 def rowdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise dot product."""
@@ -14,7 +16,7 @@ def rowdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def normalize(v: np.ndarray) -> np.ndarray:
     """Rows scaled to unit length (zero rows stay zero)."""
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    n = norm(v, keepdims=True)
     return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
 
 
@@ -23,7 +25,7 @@ def orthonormal_axes(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     n = np.atleast_2d(n)
     pick = np.where(np.abs(n[:, [0]]) < 0.6, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
     ax = normalize(np.cross(pick, n))
-    zero = np.linalg.norm(ax, axis=1) == 0
+    zero = norm(ax) == 0
     ax[zero] = [1.0, 0, 0]
     ay = np.cross(n, ax)
     ay[zero] = [0, 1.0, 0]

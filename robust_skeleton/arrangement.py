@@ -76,7 +76,7 @@ def _point_in_polygon_chunk(scene: Scene, face: np.ndarray, xy: np.ndarray, c2d:
     ab = b - a
     L2 = np.maximum(U.rowdot(ab, ab), 1e-300)
     t = np.clip(U.rowdot(p - a, ab) / L2, 0, 1)
-    d = np.linalg.norm(p - (a + ab * t[:, None]), axis=1)
+    d = U.norm(p - (a + ab * t[:, None]))
     dmin = np.full(len(face), np.inf)
     np.minimum.at(dmin, rep, d)
     return inside, dmin
@@ -131,7 +131,7 @@ def _along_boundary_chunk(scene: Scene, face, A, B, c2d, eps):
 
     def dist(P):
         t = np.clip(U.rowdot(P[rep] - a, ab) / L2, 0, 1)
-        return np.linalg.norm(P[rep] - (a + ab * t[:, None]), axis=1)
+        return U.norm(P[rep] - (a + ab * t[:, None]))
 
     both = np.maximum(dist(A), dist(B)) <= eps
     out = np.zeros(len(face), bool)
@@ -254,8 +254,8 @@ class Arrangement:
             P0, P1 = it_p0[A], it_p1[A]
             Q0, Q1 = it_p0[B], it_p1[B]
             rA, rB = P1 - P0, Q1 - Q0
-            lA = np.linalg.norm(rA, axis=1)
-            lB = np.linalg.norm(rB, axis=1)
+            lA = U.norm(rA)
+            lB = U.norm(rB)
             den = U.cross2(rA, rB)
             w = Q0 - P0
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -286,7 +286,7 @@ class Arrangement:
                 L2 = np.maximum(lS * lS, 1e-300)
                 tt = U.rowdot(T_pts - S0, rS) / L2
                 ttc = np.clip(tt, 0, 1)
-                d = np.linalg.norm(S0 + rS * ttc[:, None] - T_pts, axis=1)
+                d = U.norm(S0 + rS * ttc[:, None] - T_pts)
                 tol = eps / np.maximum(lS, 1e-300)
                 ok = (d <= eps) & (tt >= -tol) & (tt <= 1 + tol)
                 rec_item.append(items_S[ok])
@@ -325,7 +325,7 @@ class Arrangement:
         all_e = np.concatenate([eid, used_e, used_e, fix_e])
         all_t = np.concatenate([te, np.zeros(len(used_e)), np.ones(len(used_e)), fix_t])
         Vv = sc.vertices
-        elen = np.linalg.norm(Vv[sc.edges[:, 1]] - Vv[sc.edges[:, 0]], axis=1)
+        elen = U.norm(Vv[sc.edges[:, 1]] - Vv[sc.edges[:, 0]])
         # a split within eps of an end of its edge is that end (the nearer one); the two ends of
         # an edge never merge, however short it is (an edge shorter than eps stays an edge)
         d0 = all_t * elen[all_e]
@@ -368,7 +368,7 @@ class Arrangement:
         cand = cl_vid[rc]
         t_item = np.where(fwd, cl_t[rc], 1.0 - cl_t[rc])
         a2, b2 = self.c2d[bcorner], self.c2d[sc.corner_next[bcorner]]
-        dist = np.linalg.norm(a2 + (b2 - a2) * t_item[:, None] - pt_xy[r_pid], axis=1)
+        dist = U.norm(a2 + (b2 - a2) * t_item[:, None] - pt_xy[r_pid])
         o2 = np.lexsort((cand, dist, r_pid))
         first = o2[G.group_starts(r_pid[o2])]
         pid_final[r_pid[first]] = cand[first]
@@ -419,7 +419,7 @@ class Arrangement:
         ab = b[item] - a[item]
         L2 = np.maximum(U.rowdot(ab, ab), 1e-300)
         t = np.clip(U.rowdot(xy[rep] - a[item], ab) / L2, 0, 1)
-        d = np.linalg.norm(a[item] + ab * t[:, None] - xy[rep], axis=1)
+        d = U.norm(a[item] + ab * t[:, None] - xy[rep])
         ok = d <= eps
         return item[ok], t[ok], pid[rep[ok]]
 

@@ -89,7 +89,7 @@ def assemble(scene: Scene, light, regions: Regions, lit_r, verts: Vertices, sk, 
         # 2-D point on the face's plane); where they do not, the point keeps its plane position
         o, ax, ay = scene.face_frame
         on_plane = o[fi] + ax[fi] * xy[:, :1] + ay[fi] * xy[:, 1:]
-        off = np.linalg.norm(pos3 - on_plane, axis=1) > Tolerances(eps).weight_error
+        off = U.norm(pos3 - on_plane) > Tolerances(eps).weight_error
         n_weight_errors = int(len(np.unique(vids[ii][off])))
         pos3[off] = on_plane[off]
         out_V[vids[ii]] = pos3
@@ -138,10 +138,10 @@ def mean_value_weights(scene, rep, cc, xy, m):
     """Mean value coordinates of 2-D points inside their faces (exact for linear functions)."""
     c2d = scene.corner_2d()
     d = c2d[cc] - xy[rep]
-    r = np.linalg.norm(d, axis=1)
+    r = U.norm(d)
     nx = scene.corner_next[cc]
     dn = c2d[nx] - xy[rep]
-    rn = np.linalg.norm(dn, axis=1)
+    rn = U.norm(dn)
     cr = U.cross2(d, dn)
     dt = U.rowdot(d, dn)
     # tan(alpha/2) = cross / (r rn + d.dn): stable where the point is in line with a corner pair

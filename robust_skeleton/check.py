@@ -46,7 +46,7 @@ def area_check(scene: Scene, regions: Regions, verts, arr) -> np.ndarray:
     cn = scene.corner_next
     cf, nf = scene.corner_face, scene.n_faces
     want = 0.5 * np.abs(np.bincount(cf, weights=U.cross2(c2, c2[cn]), minlength=nf))
-    perim = np.bincount(cf, weights=np.linalg.norm(c2[cn] - c2, axis=1), minlength=nf)
+    perim = np.bincount(cf, weights=U.norm(c2[cn] - c2), minlength=nf)
     tol = Tolerances(arr.eps).area_slack(perim) + (1e-12 * scene.diagonal) ** 2
     return np.flatnonzero(np.abs(got - want) > tol)
 
@@ -94,13 +94,13 @@ def fallback(scene, lights, eps, tracer, arr, regions: Regions, lit_r, verts: Ve
                     # a corner of the face is that corner; a point on one of its edges, a split
                     # of that edge (mean value weights do not hold on the boundary); else new
                     tol = 1e-9 * big
-                    dc = np.linalg.norm(loop[:, None, :] - outline[None], axis=2)
+                    dc = U.norm(loop[:, None, :] - outline[None])
                     at = dc.min(1) <= tol
                     vid[at] = scene.corner_verts[lo_c + dc.argmin(1)[at]]
                     ab = eb - ea
                     t = ((loop[:, None, :] - ea[None]) * ab[None]).sum(2) / (ab * ab).sum(1)[None]
                     t = np.clip(t, 0, 1)
-                    de = np.linalg.norm(loop[:, None, :] - (ea[None] + ab[None] * t[..., None]), axis=2)
+                    de = U.norm(loop[:, None, :] - (ea[None] + ab[None] * t[..., None]))
                     on = ~at & (de.min(1) <= tol)
                     for i in np.flatnonzero(on):
                         k = int(de[i].argmin())
@@ -153,7 +153,7 @@ def fallback(scene, lights, eps, tracer, arr, regions: Regions, lit_r, verts: Ve
 def line_keys(q0, q1):
     """(point, unit direction) of the supporting line of each segment, the direction made unique."""
     d = q1 - q0
-    d = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
+    d = d / np.maximum(U.norm(d, keepdims=True), 1e-300)
     flip = (d[:, 0] < 0) | ((d[:, 0] == 0) & (d[:, 1] < 0))
     d[flip] *= -1
     # the point of the line closest to the origin, so that one line has one key

@@ -31,7 +31,7 @@ def sample_points(scene, regions: Regions, verts, arr, ranks=(0, 3), fracs=(0.5,
     ridx = np.repeat(np.arange(len(n)), n)
     nxt = G.next_in_rows(regions.offsets)
     e = xy[nxt] - xy
-    L = np.linalg.norm(e, axis=1)
+    L = U.norm(e)
     # region orientation (positive = CCW); unsplit faces are CCW in their frame by construction
     area = np.bincount(ridx, weights=U.cross2(xy, xy[nxt]), minlength=len(n))
     sgn = np.where(area >= 0, 1.0, -1.0)
@@ -107,8 +107,8 @@ def region_neighbours(
     reg_of[regions.face] = np.arange(len(regions.face))
     wid, f0, f1, e0, e1 = _two_faces(scene, smooth)
     V = scene.vertices
-    L = np.maximum(np.linalg.norm(V[E[e0, 1]] - V[E[e0, 0]], axis=1),
-                   np.linalg.norm(V[E[e1, 1]] - V[E[e1, 0]], axis=1))
+    L = np.maximum(U.norm(V[E[e0, 1]] - V[E[e0, 0]]),
+                   U.norm(V[E[e1, 1]] - V[E[e1, 0]]))
     direct = whole[f0] & whole[f1]
     fast = direct & (L > 2 * Tolerances(eps).merge_points)
     rest = smooth.copy()
@@ -166,7 +166,7 @@ def smooth_edges(scene, eps: float, sides, segs) -> np.ndarray:
         # points near both the segment and the edge; two of them apart cover what lies between
         along = on[0] & on[1]
         for i, j in ((2, 3), (0, 2), (0, 3), (1, 2), (1, 3)):
-            along |= on[i] & on[j] & (np.linalg.norm(pts[i] - pts[j], axis=1) > m)
+            along |= on[i] & on[j] & (U.norm(pts[i] - pts[j]) > m)
         smooth[cw_all[c[along & okc[c]]]] = False
     return smooth
 
@@ -199,7 +199,7 @@ def neighbours_on_edges(scene, eps: float, smooth: np.ndarray,
     flip = scene.weld[E[e, 0]] > scene.weld[E[e, 1]]
     tu, tv = np.where(flip, 1 - tu, tu), np.where(flip, 1 - tv, tv)
     lo, hi = np.minimum(tu, tv), np.maximum(tu, tv)
-    L = np.linalg.norm(V[E[e, 1]] - V[E[e, 0]], axis=1)
+    L = U.norm(V[E[e, 1]] - V[E[e, 0]])
     margin = Tolerances(eps).merge_points / np.maximum(L, 1e-300)
     # the other face of each smooth welded edge
     wid, f0, f1, _, _ = _two_faces(scene, smooth)

@@ -173,7 +173,7 @@ def _pair_elements(scene: Scene, eps: float, tn: np.ndarray, off: np.ndarray, w:
     r = np.arange(len(idx))
     p0 = allp[r, i_lo]
     p1 = allp[r, i_hi]
-    seg_ok = np.linalg.norm(p1 - p0, axis=1) > eps
+    seg_ok = U.norm(p1 - p0) > eps
     ef = np.stack([tface[a[idx]], tface[b[idx]]], axis=1)
     # i-vertices: edge crossings of one triangle that lie inside the other (within the overlap)
     vE, vT, vF = [], [], []

@@ -32,7 +32,7 @@ def _closest_on_edge(G, dirs, A, B):
         t = (a * e - b * d) / den
     p1 = G + u * np.where(ok, s, 0)[:, None]
     p2 = A + v * np.where(ok, t, 0)[:, None]
-    dist = np.where(ok, np.linalg.norm(p1 - p2, axis=1), np.inf)
+    dist = np.where(ok, U.norm(p1 - p2), np.inf)
     return np.where(ok, t, np.nan), dist
 
 
@@ -194,7 +194,7 @@ class PointLight:
         return U.normalize(P - self.p)
 
     def distance(self, P: np.ndarray) -> np.ndarray:
-        return np.linalg.norm(P - self.p, axis=1)
+        return U.norm(P - self.p)
 
     def plane_side(self, normals: np.ndarray, points: np.ndarray) -> np.ndarray:
         return U.rowdot(normals, points - self.p)
@@ -228,7 +228,7 @@ class PointLight:
         a1 = p1 - self.p
         n = len(p0)
         idx, ch, c0, c1, pad = [], [], [], [], []
-        r = np.minimum(np.linalg.norm(a0, axis=1), np.linalg.norm(a1, axis=1))
+        r = np.minimum(U.norm(a0), U.norm(a1))
         for k in range(3):
             o1, o2 = (k + 1) % 3, (k + 2) % 3
             for sgn in (1.0, -1.0):

@@ -225,7 +225,7 @@ def _shared_edges(scene, regions, verts, arr, areas) -> _Shared:
     nv = verts.n + 1
     key = G.pack_keys(regions.face[rid], np.minimum(u, v), np.maximum(u, v), bounds=(scene.n_faces, nv, nv))
     _, xy = region_xy(scene, regions, verts, arr)
-    perim = np.bincount(rid, weights=np.linalg.norm(xy[nxt] - xy, axis=1), minlength=len(n))
+    perim = np.bincount(rid, weights=U.norm(xy[nxt] - xy), minlength=len(n))
     o = np.argsort(key, kind="stable")
     ks = key[o]
     same = np.flatnonzero(ks[1:] == ks[:-1])  # an edge of two pieces (more only when degenerate)
@@ -340,7 +340,7 @@ def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, 
     thin = np.bincount(cell, weights=shared.width[own] > tol, minlength=n_cells) == 0
     e_in = np.flatnonzero(own_mask[shared.ra])
     ca, cb = cell_of[shared.ra[e_in]], cell_of[shared.rb[e_in]]
-    L = np.linalg.norm(shared.q[e_in] - shared.p[e_in], axis=1) * np.where(on[e_in], 1e-3, 1.0)
+    L = U.norm(shared.q[e_in] - shared.p[e_in]) * np.where(on[e_in], 1e-3, 1.0)
     src_all, dst_all, w_all = np.r_[ca, cb], np.r_[cb, ca], np.r_[L, L]
     ok = (src_all != dst_all) & thin[src_all]
     src_all, dst_all, w_all = src_all[ok], dst_all[ok], w_all[ok]

@@ -147,7 +147,7 @@ def stab_slices(
     start = np.zeros(m)
     width = np.zeros(m)
     area2 = U.cross2(Q[:, 1] - Q[:, 0], Q[:, 2] - Q[:, 0])
-    scale = np.max(np.linalg.norm(Q - np.roll(Q, 1, axis=1), axis=2), axis=1)
+    scale = np.max(U.norm(Q - np.roll(Q, 1, axis=1)), axis=1)
     flat = np.abs(area2) <= 1e-12 * scale * scale  # seen edge-on: no sideways move enters it
     # a grazed edge: the half-plane on the triangle's side of the edge
     e = q1 - q0
@@ -264,7 +264,7 @@ def variety_dimension(eqs: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
     eqs = np.asarray(eqs, dtype=np.float64)
     shp = eqs.shape[:-2]
     A = eqs.reshape(-1, eqs.shape[-2], 6)
-    A = A / np.maximum(np.linalg.norm(A, axis=2, keepdims=True), 1e-300)
+    A = A / np.maximum(U.norm(A, keepdims=True), 1e-300)
     # pad to 6 rows so that the SVD gives a full basis of R^6
     if A.shape[1] < 6:
         A = np.concatenate([A, np.zeros((len(A), 6 - A.shape[1], 6))], axis=1)

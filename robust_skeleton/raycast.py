@@ -87,7 +87,7 @@ class Tracer:
         tv = scene.tri_vertices
         # unnormalised triangle normals (two edges crossed), kept for the float64 decisions
         self.tri_n = np.cross(tv[:, 1] - tv[:, 0], tv[:, 2] - tv[:, 0])
-        area2 = np.linalg.norm(self.tri_n, axis=1)
+        area2 = U.norm(self.tri_n)
         keep = (area2 > 0) & ~scene.degenerate_face[tface]
         self.tri_ids = np.flatnonzero(keep)
         self.tri_face = tface
@@ -348,8 +348,8 @@ class Tracer:
         # its plane, or, for a triangle seen (almost) edge-on, somewhere along its extent
         n = self.tri_n[tri]
         den = U.rowdot(n, D[ray])
-        diam = np.max(np.linalg.norm(T - np.roll(T, 1, axis=1), axis=2), axis=1)
-        steep = np.abs(den) * diam > eps * np.linalg.norm(n, axis=1)
+        diam = np.max(U.norm(T - np.roll(T, 1, axis=1)), axis=1)
+        steep = np.abs(den) * diam > eps * U.norm(n)
         with np.errstate(divide="ignore", invalid="ignore"):
             tp = U.rowdot(n, T[:, 0] - O[ray]) / den
         tt = np.einsum("mkj,mj->mk", T - O[ray, None, :], D[ray])

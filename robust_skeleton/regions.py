@@ -28,7 +28,7 @@ def segments_2d(scene: Scene, segs, eps: float, with_index: bool = False):
         return np.stack([U.rowdot(d, ax[f]), U.rowdot(d, ay[f])], axis=1)
 
     q0, q1 = to2d(p0, sf), to2d(p1, sf)
-    ok = np.linalg.norm(q1 - q0, axis=1) > Tolerances(eps).min_segment
+    ok = U.norm(q1 - q0) > Tolerances(eps).min_segment
     if with_index:
         return sf[ok], q0[ok], q1[ok], np.flatnonzero(keep)[ok]
     return sf[ok], q0[ok], q1[ok]

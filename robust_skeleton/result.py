@@ -60,7 +60,7 @@ def polygon_areas(V: np.ndarray, offsets: np.ndarray, cv: np.ndarray) -> np.ndar
     nxt = G.next_in_rows(offsets)
     c = V.mean(0)
     cr = np.cross(V[cv] - c, V[cv[nxt]] - c)
-    return 0.5 * np.linalg.norm(np.add.reduceat(cr, offsets[:-1], axis=0), axis=1)
+    return 0.5 * G.row_norm(np.add.reduceat(cr, offsets[:-1], axis=0))
 
 
 class Cancelled(Exception):

@@ -123,7 +123,7 @@ class Scene:
 
     @cached_property
     def face_area(self) -> np.ndarray:
-        return 0.5 * np.linalg.norm(self.face_normals_raw, axis=1)
+        return 0.5 * U.norm(self.face_normals_raw)
 
     @cached_property
     def face_normals(self) -> np.ndarray:
@@ -147,7 +147,7 @@ class Scene:
         P = self.vertices[self.corner_verts]
         lo = np.minimum.reduceat(P, self.face_offsets[:-1], axis=0)
         hi = np.maximum.reduceat(P, self.face_offsets[:-1], axis=0)
-        return np.linalg.norm(hi - lo, axis=1)
+        return U.norm(hi - lo)
 
     def corner_2d(self) -> np.ndarray:
         """2-D coordinates of every corner in its face's frame."""
@@ -246,7 +246,7 @@ class Scene:
         e1 = P[c] - P[self.corner_prev[c]]
         e2 = P[self.corner_next[c]] - P[c]
         cr = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-        scale = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+        scale = U.norm(e1) * U.norm(e2)
         concave = cr < -1e-12 * scale
         return np.bincount(self.corner_face[c[concave]], minlength=self.n_faces) == 0
 

@@ -204,17 +204,17 @@ def _crossings_chunk(scene, light, grid, sil_all, gp0, gp1, gid, eps, part):
     A, B = V[E[sil[si], 0]], V[E[sil[si], 1]]
     G0, G1 = gp0[gi], gp1[gi]
     eAB = B - A
-    lenA = np.linalg.norm(eAB, axis=1)
+    lenA = U.norm(eAB)
     ng = light.wedge_normals(G0, G1)
     ne = light.wedge_normals(A, B)
     den_s = U.rowdot(ng, eAB)
     den_u = U.rowdot(ne, G1 - G0)
-    ng_n = np.linalg.norm(ng, axis=1)
-    ne_n = np.linalg.norm(ne, axis=1)
+    ng_n = U.norm(ng)
+    ne_n = U.norm(ne)
     with np.errstate(divide="ignore", invalid="ignore"):
         s = U.rowdot(ng, G0 - A) / den_s
         u = U.rowdot(ne, A - G0) / den_u
-    lenG = np.linalg.norm(G1 - G0, axis=1)
+    lenG = U.norm(G1 - G0)
     tol_s = eps / np.maximum(lenA, 1e-300)
     tol_u = eps / np.maximum(lenG, 1e-300)
     # non-degenerate crossing: the edge is not (almost) inside the wedge of g
@@ -322,7 +322,7 @@ def _nodes(scene: Scene, light, eps: float, iel: IElements, sil: np.ndarray):
     )
     n_cand = len(n_t)
     # merge nodes closer than eps along their edge (seed 5.3.4)
-    lens = np.linalg.norm(V[E[sil, 1]] - V[E[sil, 0]], axis=1)
+    lens = U.norm(V[E[sil, 1]] - V[E[sil, 0]])
     o = np.lexsort((kinds, n_t, n_edge))
     n_edge, n_t, kinds, n_other = n_edge[o], n_t[o], kinds[o], n_other[o]
     brk = np.r_[True, (n_edge[1:] != n_edge[:-1]) | ((n_t[1:] - n_t[:-1]) * lens[n_edge[1:]] > eps)]
@@ -370,7 +370,7 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
     lit = back.solid_face < 0
     fwd_idx = np.flatnonzero(lit)
     Of = O[fwd_idx]
-    L = np.linalg.norm(B - A, axis=1) * (t1 - t0)
+    L = U.norm(B - A) * (t1 - t0)
     rec, rec_face, end_face = _receivers(tracer, light, Of, L[fwd_idx] <= Tolerances(eps).short_arc)
     end_b = np.full(len(a0), -1, dtype=np.int64)
     end_b[fwd_idx] = end_face
@@ -391,7 +391,7 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
     rec_face = np.r_[rec_face, bf]
     X0, ok0 = _project_to_face(scene, light, P0, rec_face)
     X1, ok1 = _project_to_face(scene, light, P1, rec_face)
-    ok = ok0 & ok1 & (np.linalg.norm(X1 - X0, axis=1) > Tolerances(eps).min_segment)
+    ok = ok0 & ok1 & (U.norm(X1 - X0) > Tolerances(eps).min_segment)
     seg = Segments(rec_face[ok], X0[ok], X1[ok])
     seg = _spill_to_neighbours(scene, light, eps, seg, P0[ok], P1[ok])
     ep = np.full((len(a0), 2, 3), np.nan)
@@ -602,7 +602,7 @@ def _edge_on_segments(scene: Scene, light, eps, iel: IElements, sil, ce, ct, oth
             fi.append(fj[ok])
     ci, fi = G.unique_pairs(np.concatenate(ci), np.concatenate(fi))
     # a silhouette point in shadow casts nothing (as an arc in shadow casts nothing)
-    lens = np.linalg.norm(V[E[sil[ce[ci]], 1]] - V[E[sil[ce[ci]], 0]], axis=1)
+    lens = U.norm(V[E[sil[ce[ci]], 1]] - V[E[sil[ce[ci]], 0]])
     lit = _lit_on_arcs(arcs, ce[ci], ct[ci], eps / np.maximum(lens, 1e-300))
     ci, fi = ci[lit], fi[lit]
     if ci.size == 0:
@@ -640,7 +640,7 @@ def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Seg
         b = c2d[scene.corner_next[c]]
         ab = b - a
         t = np.clip(U.rowdot(q[rep] - a, ab) / np.maximum(U.rowdot(ab, ab), 1e-300), 0, 1)
-        dist = np.linalg.norm(q[rep] - (a + ab * t[:, None]), axis=1)
+        dist = U.norm(q[rep] - (a + ab * t[:, None]))
         near = dist < R[rep]
         rs, cs = rep[near], c[near]
         # faces on those welded edges
@@ -656,7 +656,7 @@ def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Seg
     pa, pb = np.concatenate(new_a), np.concatenate(new_b)
     Y0, ok0 = _project_to_face(scene, light, pa, nf)
     Y1, ok1 = _project_to_face(scene, light, pb, nf)
-    ok = ok0 & ok1 & (np.linalg.norm(Y1 - Y0, axis=1) > Tolerances(eps).min_segment)
+    ok = ok0 & ok1 & (U.norm(Y1 - Y0) > Tolerances(eps).min_segment)
     return Segments(
         np.concatenate([seg.face, nf[ok]]),
         np.concatenate([seg.p0, Y0[ok]]),
@@ -698,7 +698,7 @@ def _merged_crossings(scene: Scene, light, eps: float, tracer: Tracer, sil, occ,
     q = ce * 4.0 + ct
     j = np.clip(np.searchsorted(key, q), 1, len(key) - 1)
     j = np.where((node_edge[j - 1] == ce) & ((node_edge[j] != ce) | (q - key[j - 1] < key[j] - q)), j - 1, j)
-    lens = np.linalg.norm(V[E[sil[ce], 1]] - V[E[sil[ce], 0]], axis=1)
+    lens = U.norm(V[E[sil[ce], 1]] - V[E[sil[ce], 0]])
     gap = (ct - node_t[j]) * lens
     # the arc on the crossing's side of its node, lit
     start_arc = np.full(len(node_edge), -1)
@@ -744,7 +744,7 @@ def _merged_crossings(scene: Scene, light, eps: float, tracer: Tracer, sil, occ,
     tol = Tolerances(eps).min_segment / 4
     d0, d1 = U.rowdot(X0 - P0, light.travel(P0)), U.rowdot(X1 - P1, light.travel(P1))
     ahead = (d0 >= -tol) & (d1 >= -tol) & (d0 + d1 > 2 * tol)
-    good = ok0 & ok1 & ahead & (np.linalg.norm(X1 - X0, axis=1) > Tolerances(eps).min_segment)
+    good = ok0 & ok1 & ahead & (U.norm(X1 - X0) > Tolerances(eps).min_segment)
     return Segments(f[good], X0[good], X1[good])
 
 

@@ -412,3 +412,24 @@ def test_equal_rows_group_like_numpy_unique(collide, monkeypatch):
         assert (first == f2[order]).all()
         assert (inv == rank[inv2.reshape(-1)]).all()
         assert (X[first][inv] == X).all()
+
+
+def test_row_norm_is_numpy_norm_bit_for_bit():
+    """grouping.row_norm (used by every phase) gives exactly np.linalg.norm's float64 values, so
+    that swapping it in changes no decision: 2, 3 and 4 components, any magnitude, rows of a
+    3-D array, strided views, keepdims, and the fallbacks (integers, long rows)."""
+    from robust_skeleton.grouping import row_norm
+
+    rng = np.random.default_rng(11)
+    for k in (1, 2, 3, 4):
+        X = rng.normal(size=(20_000, k)) * 10.0 ** rng.uniform(-12, 12, (20_000, 1))
+        assert np.array_equal(row_norm(X), np.linalg.norm(X, axis=1))
+        assert np.array_equal(row_norm(X[::3]), np.linalg.norm(X[::3], axis=1))
+        assert np.array_equal(row_norm(X, keepdims=True), np.linalg.norm(X, axis=1, keepdims=True))
+    Y = rng.normal(size=(500, 3, 3))
+    assert np.array_equal(row_norm(Y), np.linalg.norm(Y, axis=2))
+    ints = np.arange(12).reshape(4, 3)
+    assert np.array_equal(row_norm(ints), np.linalg.norm(ints, axis=1))
+    Z = rng.normal(size=(100, 9))
+    assert np.array_equal(row_norm(Z), np.linalg.norm(Z, axis=1))
+    assert row_norm(np.zeros((0, 3))).shape == (0,)
