@@ -7,6 +7,7 @@ import numpy as np
 from . import grouping as G
 
 norm = G.row_norm
+cross = G.row_cross
 
 
 def rowdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -24,10 +25,10 @@ def orthonormal_axes(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors per row so that (ax, ay, n) is right-handed and orthonormal."""
     n = np.atleast_2d(n)
     pick = np.where(np.abs(n[:, [0]]) < 0.6, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
-    ax = normalize(np.cross(pick, n))
+    ax = normalize(G.row_cross(pick, n))
     zero = norm(ax) == 0
     ax[zero] = [1.0, 0, 0]
-    ay = np.cross(n, ax)
+    ay = G.row_cross(n, ax)
     ay[zero] = [0, 1.0, 0]
     return ax, ay
 

@@ -123,6 +123,20 @@ def row_norm(v: np.ndarray, keepdims: bool = False) -> np.ndarray:
     return s[..., None] if keepdims else s
 
 
+def row_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross products of 3-vectors along the last axis (broadcast), the same float64 values as
+    ``np.cross(a, b)`` (its products and differences, in its order), about 3x faster."""
+    a, b = np.asarray(a), np.asarray(b)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=np.result_type(a, b, np.float64))
+    np.multiply(a[..., 1], b[..., 2], out=out[..., 0])
+    out[..., 0] -= a[..., 2] * b[..., 1]
+    np.multiply(a[..., 2], b[..., 0], out=out[..., 1])
+    out[..., 1] -= a[..., 0] * b[..., 2]
+    np.multiply(a[..., 0], b[..., 1], out=out[..., 2])
+    out[..., 2] -= a[..., 1] * b[..., 0]
+    return out
+
+
 def point_segment_distance(P: np.ndarray, A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Distance from points P to segments AB (row by row, any dimension) and the parameter of the
     closest point along AB, clipped to [0, 1]."""

@@ -76,7 +76,7 @@ def compute_ielements(scene: Scene, eps: float, tri_ids: np.ndarray) -> IElement
     a, b = _grid_pairs(tv, tri_ids, eps)
     # unit normals once per triangle
     tn = np.zeros((len(tv), 3))
-    tn[tri_ids] = U.normalize(np.cross(tv[tri_ids, 1] - tv[tri_ids, 0], tv[tri_ids, 2] - tv[tri_ids, 0]))
+    tn[tri_ids] = U.normalize(U.cross(tv[tri_ids, 1] - tv[tri_ids, 0], tv[tri_ids, 2] - tv[tri_ids, 0]))
     # welded corner vertices of every triangle, and its plane's offset along the normal
     tris, _, _ = scene.triangles
     w = scene.weld[scene.corner_verts[tris]]
@@ -150,7 +150,7 @@ def _pair_elements(scene: Scene, eps: float, tn: np.ndarray, off: np.ndarray, w:
     sepB = apart(dB)
     cand = ~coplanar & ~sepA & ~sepB & vA.any(1) & vB.any(1)
     idx = np.flatnonzero(cand)
-    L = np.cross(nA[idx], nB[idx])
+    L = U.cross(nA[idx], nB[idx])
     L = U.normalize(L)
     sA = np.einsum("mkj,mj->mk", pA[idx], L)
     sB = np.einsum("mkj,mj->mk", pB[idx], L)

@@ -135,7 +135,7 @@ class Sun:
 
     def wedge_normals(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Normal of the plane holding all light rays that meet segment ab."""
-        return np.cross(b - a, self.d)
+        return U.cross(b - a, self.d)
 
     def generator_equations(self) -> np.ndarray:
         """Linear Pluecker equations of the light's line set (2 rows: the direction is fixed)."""
@@ -200,7 +200,7 @@ class PointLight:
         return U.rowdot(normals, points - self.p)
 
     def wedge_normals(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        return np.cross(a - self.p, b - self.p)
+        return U.cross(a - self.p, b - self.p)
 
     def generator_equations(self) -> np.ndarray:
         from .predicates import point_equations

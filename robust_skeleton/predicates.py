@@ -19,7 +19,7 @@ MISS, FULL, EDGE, VERTEX, MULTI = 0, 1, 2, 3, 4
 
 def plucker(p: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Pluecker coordinates (u, p x u) of the lines through points p with directions u."""
-    return np.concatenate([u, np.cross(p, u)], axis=-1)
+    return np.concatenate([u, U.cross(p, u)], axis=-1)
 
 
 def side(l1: np.ndarray, l2: np.ndarray) -> np.ndarray:

@@ -86,7 +86,7 @@ class Tracer:
         tris, tface, treal = scene.triangles
         tv = scene.tri_vertices
         # unnormalised triangle normals (two edges crossed), kept for the float64 decisions
-        self.tri_n = np.cross(tv[:, 1] - tv[:, 0], tv[:, 2] - tv[:, 0])
+        self.tri_n = U.cross(tv[:, 1] - tv[:, 0], tv[:, 2] - tv[:, 0])
         area2 = U.norm(self.tri_n)
         keep = (area2 > 0) & ~scene.degenerate_face[tface]
         self.tri_ids = np.flatnonzero(keep)
@@ -160,7 +160,7 @@ class Tracer:
         c1 = T1[np.arange(len(r)), (k + 2) % 3]
         # the far corner of t2: the one farthest from the shared edge's line
         T2 = self.tri_v[t2]
-        m = np.cross(b - a, D[r])
+        m = U.cross(b - a, D[r])
         s1 = U.rowdot(m, c1 - a)
         s2 = np.einsum("mkj,mj->mk", T2 - a[:, None, :], m)
         s2 = s2[np.arange(len(r)), np.argmax(np.abs(s2), axis=1)]

@@ -59,7 +59,7 @@ def polygon_areas(V: np.ndarray, offsets: np.ndarray, cv: np.ndarray) -> np.ndar
         return np.zeros(0)
     nxt = G.next_in_rows(offsets)
     c = V.mean(0)
-    cr = np.cross(V[cv] - c, V[cv[nxt]] - c)
+    cr = G.row_cross(V[cv] - c, V[cv[nxt]] - c)
     return 0.5 * G.row_norm(np.add.reduceat(cr, offsets[:-1], axis=0))
 
 

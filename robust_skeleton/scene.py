@@ -118,7 +118,7 @@ class Scene:
         V = self.vertices - self.center
         a = V[self.corner_verts]
         b = V[self.corner_verts[self.corner_next]]
-        cr = np.cross(a, b)
+        cr = U.cross(a, b)
         return np.add.reduceat(cr, self.face_offsets[:-1], axis=0)
 
     @cached_property

@@ -668,7 +668,7 @@ def _free_offset(light, M, u, occ, delta):
     """Points moved by delta from M, perpendicular to the light ray and to the edge, towards the
     side that the silhouette edge's faces do not occupy."""
     t = light.travel(M)
-    m = U.normalize(np.cross(t, u))
+    m = U.normalize(U.cross(t, u))
     return M - (occ[:, None] * delta) * m
 
 

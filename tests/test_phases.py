@@ -433,3 +433,20 @@ def test_row_norm_is_numpy_norm_bit_for_bit():
     Z = rng.normal(size=(100, 9))
     assert np.array_equal(row_norm(Z), np.linalg.norm(Z, axis=1))
     assert row_norm(np.zeros((0, 3))).shape == (0,)
+
+
+def test_row_cross_is_numpy_cross_bit_for_bit():
+    """grouping.row_cross gives exactly np.cross's float64 values: rows, broadcast rows against one
+    vector, 3-D arrays of rows, strided views."""
+    from robust_skeleton.grouping import row_cross
+
+    rng = np.random.default_rng(12)
+    A = rng.normal(size=(20_000, 3)) * 10.0 ** rng.uniform(-12, 12, (20_000, 1))
+    B = rng.normal(size=(20_000, 3)) * 10.0 ** rng.uniform(-12, 12, (20_000, 1))
+    assert np.array_equal(row_cross(A, B), np.cross(A, B))
+    assert np.array_equal(row_cross(A[::3], B[1::3]), np.cross(A[::3], B[1::3]))
+    d = np.array([0.4, 0.3, -1.0])
+    assert np.array_equal(row_cross(A, d), np.cross(A, d))
+    assert np.array_equal(row_cross(d, B), np.cross(d, B))
+    T, S = rng.normal(size=(300, 3, 3)), rng.normal(size=(300, 3, 3))
+    assert np.array_equal(row_cross(T, S), np.cross(T, S))
