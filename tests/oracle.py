@@ -88,6 +88,21 @@ class Blockers:
             self.polys.append((o, n, x, y, Q, P, c, float(np.linalg.norm(P - c, axis=1).max())))
             self.source.append(i if source is None else int(source[i]))
 
+    def near_point(self, X, r) -> Blockers:
+        """The polygons within r of point X (its plane within r, and X seen on the plane inside
+        the polygon or within r of its outline), as Blockers of their own."""
+        sub = Blockers.__new__(Blockers)
+        sub.polys, sub.source = [], []
+        for poly, src in zip(self.polys, self.source, strict=True):
+            o, n, x, y, Q = poly[:5]
+            if abs((X - o) @ n) > r:
+                continue
+            ins, d = _inside_2d(np.array([[(X - o) @ x, (X - o) @ y]]), Q)
+            if ins[0] or d[0] <= r:
+                sub.polys.append(poly)
+                sub.source.append(src)
+        return sub
+
     def _skip(self, m, n, o, src, planes, own_source):
         """Polygons that never block these rays: their own source face, and polygons lying in the
         plane of the face the ray starts from (``planes``: normals and offsets)."""
@@ -206,18 +221,30 @@ class Blockers:
             near[cand] = (np.linalg.norm(X - Y, axis=2) <= r).any(1)
         return near
 
-    def shadowed(self, S, D, tmax, tmin, shift, planes=None, own_source=None, n_dirs=24):
+    def shadowed(self, S, D, tmax, tmin, shift, planes=None, own_source=None, n_dirs=24, tmax_alt=None,
+                 lamp=None):
         """For points S and unit directions D toward the light: 1 blocked, 0 free, -1 ambiguous.
         Ambiguous means that moving the ray sideways (origin and end alike) by up to ``shift``
         changes the answer, or starting it at tmin / 2 instead of tmin does (a surface met that
-        close to the point: the other slope of a sharp ridge, seen from a point beside it). Only
-        rays passing within ``shift`` of a polygon's edge can change sideways; those are moved
-        in n_dirs directions, by shift and by shift / 2."""
+        close to the point: the other slope of a sharp ridge, seen from a point beside it), or
+        ending it at ``tmax_alt`` instead of tmax does (a surface met that close to a lamp). Only
+        rays passing within ``shift`` of a polygon's edge can change sideways, and, with a
+        ``lamp`` (the point the rays end near), rays that meet or pass near a polygon lying
+        within 2 x shift of it (moved sideways, the ray's end can pass to the polygon's other
+        side); those are moved in n_dirs directions, by shift and by shift / 2."""
         ref = self.hits(S, D, tmax, tmin, planes, own_source)
         out = ref.astype(int)
         out[self.hits(S, D, tmax, 0.5 * tmin, planes, own_source) != ref] = -1
+        if tmax_alt is not None:
+            out[self.hits(S, D, tmax_alt, tmin, planes, own_source) != ref] = -1
         tmax = np.broadcast_to(np.asarray(tmax, float), (len(S),))
-        idx = np.flatnonzero(self.near_edges(S, D, tmax, tmin, shift, planes, own_source))
+        near = self.near_edges(S, D, tmax, tmin, shift, planes, own_source)
+        if lamp is not None:
+            sub = self.near_point(np.asarray(lamp, float), 2 * shift)
+            if sub.polys:
+                near |= sub.hits(S, D, tmax + 2 * shift, 0.5 * tmin, planes, own_source)
+                near |= sub.near_edges(S, D, tmax, tmin, shift, planes, own_source)
+        idx = np.flatnonzero(near)
         if idx.size == 0:
             return out
         Si, Di = S[idx], D[idx]
@@ -270,13 +297,19 @@ def check_shadows(scene_V, offsets, corners, res, light, n_per_face=6, margin=No
         d = d / np.linalg.norm(d)
         D = np.broadcast_to(-d, S.shape).copy()
         tmax = np.full(len(S), np.inf)
+        tmax_alt = lamp = None
     else:
         L = np.asarray(light[1], float)
         D = L - S
         dist = np.linalg.norm(D, axis=1)
         D = D / np.maximum(dist, 1e-300)[:, None]
-        # surfaces within a few eps of the lamp itself do not block it (documented convention)
+        # surfaces within a few eps of the lamp itself do not block it (documented convention:
+        # the core says within eps along the ray); one met between eps / 2 and 3 eps from the lamp
+        # makes the sample ambiguous, as one met that close to the sample's point does (a lamp
+        # within eps of a face: moving it by eps can put it on either side)
         tmax = dist - 3 * eps
+        tmax_alt = dist - 0.5 * eps
+        lamp = L
     # the plane of each sample's output face
     pl_n = np.zeros((len(outp), 3))
     pl_d = np.zeros(len(outp))
@@ -287,7 +320,8 @@ def check_shadows(scene_V, offsets, corners, res, light, n_per_face=6, margin=No
             pl_d[i] = P.mean(0) @ fr[0]
     src = getattr(res, "source_face", None)
     own = None if src is None or not skip_own_source else np.asarray(src)[F]
-    sh = B.shadowed(S, D, tmax, 2 * eps, shift, planes=(pl_n[F], pl_d[F]), own_source=own)
+    sh = B.shadowed(S, D, tmax, 2 * eps, shift, planes=(pl_n[F], pl_d[F]), own_source=own,
+                    tmax_alt=tmax_alt, lamp=lamp)
     ok = sh >= 0
     expect_lit = sh == 0
     got = res.lit[F]

@@ -226,6 +226,37 @@ def test_oracle_catches_wrong_flags_and_missing_splits():
     assert bad > 0
 
 
+def test_oracle_lamp_within_eps_of_a_face_is_ambiguous_only_there():
+    """A lamp within eps of a closed box's face: moving it by eps puts it on either side, so a
+    ray that crosses that face, anywhere, is ambiguous for the oracle (its sideways nudge moves
+    the ray's end through the face), while the same lamp 50 eps inside the box leaves every
+    ray from the ground beside that face certainly blocked, and a flipped result is rejected."""
+    from .oracle import Blockers
+
+    b = Builder().quad([-5, -5, 0], [5, -5, 0], [5, 5, 0], [-5, 5, 0]).box((-1, -1, 0.5), (1, 1, 2.5))
+    V, F = b.arrays()
+    sc = Scene.from_polygons(V, F)
+    eps = 1e-4
+    B = Blockers(sc.vertices, sc.face_offsets, sc.corner_verts)
+    # ground points beside the box's face y = 1, whose rays cross it obliquely (|D_y| 0.1 - 0.5)
+    S = np.array([[x, y, 0.0] for x in (-0.6, 0.0, 0.6) for y in (1.2, 1.5, 2.0)])
+    for depth, expect in ((0.5 * eps, -1), (50 * eps, 1)):
+        L = np.array([0.0, 1.0 - depth, 2.0])
+        D = L - S
+        dist = np.linalg.norm(D, axis=1)
+        D /= dist[:, None]
+        sh = B.shadowed(S, D, dist - 3 * eps, 2 * eps, 3 * eps, tmax_alt=dist - 0.5 * eps, lamp=L)
+        assert (sh == expect).all(), (depth, sh)
+    # the lamp 0.5 eps inside: a result flipped everywhere is still caught on the far ground
+    L = (0.0, 1.0 - 0.5 * eps, 2.0)
+    res = compute_shadows(sc, PointLight(L), eps=eps)
+    args = (sc.vertices, sc.face_offsets, sc.corner_verts)
+    n, bad, _ = check_shadows(*args, res, ("point", L), n_per_face=8, per_area=1)
+    res.lit = ~res.lit
+    n2, bad2, _ = check_shadows(*args, res, ("point", L), n_per_face=8, per_area=1)
+    assert bad == 0 and n2 > 50 and bad2 == n2
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_large_random_scene(seed):
     rng = np.random.default_rng(seed)
