@@ -411,20 +411,23 @@ def t_junctions(scene_V, offsets, corners, res, tol=None):
     for fs in sides.values():
         if len(fs) != 2 or fs[0][0] == fs[1][0]:
             continue
-        (fa, a, b), (fb, _, _) = fs
+        (fa, a, b), (fb, a2, _) = fs
         P, Q = V[a], V[b]
         d = Q - P
         L = np.linalg.norm(d)
         ts = []
-        for f in (fa, fb):
+        for f, sense in ((fa, 1.0), (fb, 1.0 if a2 == a else -1.0)):
             # the ends of the piece edges that run along this edge (split vertices lie on it up
-            # to rounding; a vertex a fraction of tol away is an inner point near it)
+            # to rounding; a vertex a fraction of tol away is an inner point near it), in the
+            # sense the face's own outline runs along it (pieces turn like their face): a piece
+            # edge along it the other way is the face's outline coming back beside it (a spike
+            # of the face thinner than tol), whose vertices are not on this edge
             along = []
             for X in out_e[f]:
                 t = (X - P) @ d / (L * L)
                 dist = np.linalg.norm(P + t[:, None] * d - X, axis=1)
                 along.append((t, (dist <= 1e-3 * tol) & (t * L >= -tol) & ((1 - t) * L >= -tol)))
-            on = along[0][1] & along[1][1]
+            on = along[0][1] & along[1][1] & ((along[1][0] - along[0][0]) * sense > 0)
             t = np.unique(np.concatenate([along[0][0][on], along[1][0][on]]))
             ts.append(t[(t * L > tol) & ((1 - t) * L > tol)])
         if len(ts[0]) != len(ts[1]) or (len(ts[0]) and np.abs(ts[0] - ts[1]).max() * L > tol):

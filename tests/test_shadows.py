@@ -257,6 +257,36 @@ def test_oracle_lamp_within_eps_of_a_face_is_ambiguous_only_there():
     assert bad == 0 and n2 > 50 and bad2 == n2
 
 
+def test_t_junctions_sees_a_crack_not_a_spike():
+    """The seam check (oracle.t_junctions) is not vacuous: a piece that drops its split vertex on
+    an edge shared with the next face is a crack; but a face whose outline comes back along that
+    edge within 1e-3 eps (a spike thinner than eps, left by a first run, here 1.4 eps wide) has
+    vertices beside the edge that are not on it (seed 20261261's re-split: the check counted one,
+    12 scenes of that run were judged open, the output was right)."""
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    from .test_fuzz import _load_scene
+
+    fs = _load_scene(Path(__file__).parent / "data" / "fuzz_scene_20261261a.txt")
+    sc = Scene.from_polygons(fs.V, fs.F)
+    res = compute_shadows(sc, Sun(fs.light[1]))
+    args = (sc.vertices, sc.face_offsets, sc.corner_verts)
+    assert not t_junctions(*args, res)
+    # drop from each piece of face 2 its corners strictly inside the edge it shares with face 3
+    keep = np.ones(len(res.corner_verts), bool)
+    for k in np.flatnonzero(res.source_face == 2):
+        c = np.arange(res.face_offsets[k], res.face_offsets[k + 1])
+        X = res.vertices[res.corner_verts[c]]
+        inner = (np.abs(X[:, 1]) < 1e-12) & (X[:, 0] > 0.5 + 1e-6) & (X[:, 0] < 1 - 1e-6)
+        keep[c[inner]] = False
+    sizes = np.add.reduceat(keep.astype(int), res.face_offsets[:-1])
+    cracked = SimpleNamespace(vertices=res.vertices, corner_verts=res.corner_verts[keep],
+                              face_offsets=np.r_[0, np.cumsum(sizes)], source_face=res.source_face,
+                              eps=res.eps)
+    assert (~keep).sum() == 1 and t_junctions(*args, cracked)
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_large_random_scene(seed):
     rng = np.random.default_rng(seed)
