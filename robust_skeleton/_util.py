@@ -6,6 +6,8 @@ import numpy as np
 
 from . import grouping as G
 
+# row norms and cross products of 3-vectors, numpy's values bit for bit (defined in grouping,
+# which uses them and cannot import this module)
 norm = G.row_norm
 cross = G.row_cross
 
@@ -25,10 +27,10 @@ def orthonormal_axes(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors per row so that (ax, ay, n) is right-handed and orthonormal."""
     n = np.atleast_2d(n)
     pick = np.where(np.abs(n[:, [0]]) < 0.6, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
-    ax = normalize(G.row_cross(pick, n))
+    ax = normalize(cross(pick, n))
     zero = norm(ax) == 0
     ax[zero] = [1.0, 0, 0]
-    ay = G.row_cross(n, ax)
+    ay = cross(n, ax)
     ay[zero] = [0, 1.0, 0]
     return ax, ay
 
