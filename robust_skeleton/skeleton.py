@@ -366,7 +366,10 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
     M = A + (B - A) * (0.5 * (t0 + t1))[:, None]
     # the arc's middle line, moved eps/2 to the free side of the silhouette edge
     O = _free_offset(light, M, B - A, occ[arc_edge], Tolerances(eps).free_offset)
-    back = tracer.trace(O, -light.travel(O), 0.0, light.distance(O) - eps)
+    # a face met within ray_start of the moved line's start does not hide the arc: it touches the
+    # edge (an edge that starts on a wall it leans on lies within eps of the wall for a few eps,
+    # and its moved line starts past the wall's plane); the face receives the arc instead
+    back = tracer.trace(O, -light.travel(O), Tolerances(eps).ray_start, light.distance(O) - eps)
     lit = back.solid_face < 0
     fwd_idx = np.flatnonzero(lit)
     Of = O[fwd_idx]
@@ -716,7 +719,7 @@ def _merged_crossings(scene: Scene, light, eps: float, tracer: Tracer, sil, occ,
     A, B = V[E[sil[ce[idx]], 0]], V[E[sil[ce[idx]], 1]]
     M = A + (B - A) * (0.5 * (ct[idx] + node_t[j[idx]]))[:, None]
     O = _free_offset(light, M, B - A, occ[ce[idx]], Tolerances(eps).free_offset)
-    back = tracer.trace(O, -light.travel(O), 0.0, light.distance(O) - eps)
+    back = tracer.trace(O, -light.travel(O), Tolerances(eps).ray_start, light.distance(O) - eps)
     lit = arc_lit[arc[idx]] | back.untouched()
     idx, O = idx[lit], O[lit]
     if not idx.size:
@@ -782,7 +785,7 @@ def node_blockers(sk: Skeleton, scene: Scene, light, eps: float, tracer: Tracer)
     sil, node_edge, P = sk.silhouette_edge_ids, sk.node_edge, sk.node_point
     u = V[E[sil[node_edge], 1]] - V[E[sil[node_edge], 0]]
     O = _free_offset(light, P, u, sk.silhouette_free_side[node_edge], Tolerances(eps).free_offset)
-    back = tracer.trace(O, -light.travel(O), 0.0, light.distance(O) - eps)
+    back = tracer.trace(O, -light.travel(O), Tolerances(eps).ray_start, light.distance(O) - eps)
     fw = tracer.trace(O, light.travel(O), 0.0, np.inf)
     tb = np.where(np.isfinite(back.solid_t), back.solid_t, np.nan)
     tf = np.where(np.isfinite(fw.solid_t), fw.solid_t, np.nan)
