@@ -380,7 +380,7 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
     rec_arc = fwd_idx[rec]
     nsol = int((end_face >= 0).sum())
     vf = _vertex_receivers(scene, sil, arc_edge, t0, t1, rec_arc, rec_face)
-    ia, fa = _inherited_receivers(scene, sil, arc_edge, t0, t1, np.setdiff1d(fwd_idx, rec_arc), vf)
+    ia, fa = _inherited_receivers(scene, sil, arc_edge, t0, t1, fwd_idx, vf)
     rec_arc, rec_face = np.r_[rec_arc, ia], np.r_[rec_face, fa]
     na, nf = _unmoved_receivers(tracer, light, M, fwd_idx[end_face < 0], eps)
     rec_arc, rec_face = np.r_[rec_arc, na], np.r_[rec_face, nf]
@@ -427,13 +427,15 @@ def _faces_at(vf, v: np.ndarray):
 
 
 def _inherited_receivers(scene: Scene, sil, arc_edge, t0, t1, lit_arcs, vf):
-    """Receivers for the lit arcs that met none, from the arcs at their ends: an arc whose line
-    passes within eps beside a face's edge can miss that face (its line is moved eps/2 to the
-    free side, and Embree reports hits only), though the arc beside it, from the same mesh
-    vertex, lands on the face and the shadow outline goes on there. Each such arc gets the
-    faces that the other arcs ending at its end vertices (welded) land on (``vf``, from
+    """Receivers for the lit arcs from the arcs at their ends: an arc whose line passes within
+    eps beside a face's edge can miss that face (its line is moved eps/2 to the free side, which
+    a face met at a grazing angle stretches by 1/cos, and Embree reports hits only), though the
+    arc beside it, from the same mesh vertex, lands on the face and the shadow outline goes on
+    there; the missed arc may meet another face beyond. Each lit arc gets the faces that the
+    other arcs ending at its end vertices (welded) land on (``vf``, from
     :func:`_vertex_receivers`); its projection onto each of them is clipped by the split like
-    any segment. Returns (arc, face) pairs."""
+    any segment (a part outside the face is cut off, a dangling end is pruned). Returns (arc,
+    face) pairs."""
     ends = scene.edges[sil[arc_edge]]
     at0, at1 = lit_arcs[t0[lit_arcs] == 0.0], lit_arcs[t1[lit_arcs] == 1.0]
     oa = np.r_[at0, at1]
