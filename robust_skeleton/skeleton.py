@@ -366,10 +366,7 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
     M = A + (B - A) * (0.5 * (t0 + t1))[:, None]
     # the arc's middle line, moved eps/2 to the free side of the silhouette edge
     O = _free_offset(light, M, B - A, occ[arc_edge], Tolerances(eps).free_offset)
-    # a face met within ray_start of the moved line's start does not hide the arc: it touches the
-    # edge (an edge that starts on a wall it leans on lies within eps of the wall for a few eps,
-    # and its moved line starts past the wall's plane); the face receives the arc instead
-    back = tracer.trace(O, -light.travel(O), Tolerances(eps).ray_start, light.distance(O) - eps)
+    back = _towards_light(tracer, light, O, eps)
     lit = back.solid_face < 0
     fwd_idx = np.flatnonzero(lit)
     Of = O[fwd_idx]
@@ -380,7 +377,7 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
     rec_arc = fwd_idx[rec]
     nsol = int((end_face >= 0).sum())
     vf = _vertex_receivers(scene, sil, arc_edge, t0, t1, rec_arc, rec_face)
-    ia, fa = _inherited_receivers(scene, sil, arc_edge, t0, t1, fwd_idx, vf)
+    ia, fa = _inherited_receivers(scene, sil, arc_edge, t0, t1, fwd_idx, vf, (rec_arc, rec_face))
     rec_arc, rec_face = np.r_[rec_arc, ia], np.r_[rec_face, fa]
     na, nf = _unmoved_receivers(tracer, light, M, fwd_idx[end_face < 0], eps)
     rec_arc, rec_face = np.r_[rec_arc, na], np.r_[rec_face, nf]
@@ -426,7 +423,7 @@ def _faces_at(vf, v: np.ndarray):
     return np.repeat(np.arange(len(v)), cnt), ff[np.repeat(lo, cnt) + G.ragged_arange(cnt)]
 
 
-def _inherited_receivers(scene: Scene, sil, arc_edge, t0, t1, lit_arcs, vf):
+def _inherited_receivers(scene: Scene, sil, arc_edge, t0, t1, lit_arcs, vf, have):
     """Receivers for the lit arcs from the arcs at their ends: an arc whose line passes within
     eps beside a face's edge can miss that face (its line is moved eps/2 to the free side, which
     a face met at a grazing angle stretches by 1/cos, and Embree reports hits only), though the
@@ -434,13 +431,16 @@ def _inherited_receivers(scene: Scene, sil, arc_edge, t0, t1, lit_arcs, vf):
     there; the missed arc may meet another face beyond. Each lit arc gets the faces that the
     other arcs ending at its end vertices (welded) land on (``vf``, from
     :func:`_vertex_receivers`); its projection onto each of them is clipped by the split like
-    any segment (a part outside the face is cut off, a dangling end is pruned). Returns (arc,
-    face) pairs."""
+    any segment (a part outside the face is cut off, a dangling end is pruned). Returns the
+    (arc, face) pairs not already in ``have`` (arcs, faces)."""
     ends = scene.edges[sil[arc_edge]]
     at0, at1 = lit_arcs[t0[lit_arcs] == 0.0], lit_arcs[t1[lit_arcs] == 1.0]
     oa = np.r_[at0, at1]
     i, f = _faces_at(vf, scene.weld[np.r_[ends[at0, 0], ends[at1, 1]]])
-    return G.unique_pairs(oa[i], f)
+    a, f = G.unique_pairs(oa[i], f)
+    n = scene.n_faces + 1
+    new = ~np.isin(a * n + f, have[0] * n + have[1])
+    return a[new], f[new]
 
 
 def _unmoved_receivers(tracer: Tracer, light, M: np.ndarray, arcs: np.ndarray, eps: float):
@@ -669,6 +669,14 @@ def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Seg
     )
 
 
+def _towards_light(tracer: Tracer, light, O: np.ndarray, eps: float):
+    """Trace the lines from points O (moved off a silhouette edge) back to the light. A face met
+    within ray_start of O does not block: it touches the edge (an edge that starts on a wall it
+    leans on lies within eps of the wall for a few eps, and its moved line starts past the
+    wall's plane); that face receives the arc instead."""
+    return tracer.trace(O, -light.travel(O), Tolerances(eps).ray_start, light.distance(O) - eps)
+
+
 def _free_offset(light, M, u, occ, delta):
     """Points moved by delta from M, perpendicular to the light ray and to the edge, towards the
     side that the silhouette edge's faces do not occupy."""
@@ -721,7 +729,7 @@ def _merged_crossings(scene: Scene, light, eps: float, tracer: Tracer, sil, occ,
     A, B = V[E[sil[ce[idx]], 0]], V[E[sil[ce[idx]], 1]]
     M = A + (B - A) * (0.5 * (ct[idx] + node_t[j[idx]]))[:, None]
     O = _free_offset(light, M, B - A, occ[ce[idx]], Tolerances(eps).free_offset)
-    back = tracer.trace(O, -light.travel(O), Tolerances(eps).ray_start, light.distance(O) - eps)
+    back = _towards_light(tracer, light, O, eps)
     lit = arc_lit[arc[idx]] | back.untouched()
     idx, O = idx[lit], O[lit]
     if not idx.size:
@@ -787,7 +795,7 @@ def node_blockers(sk: Skeleton, scene: Scene, light, eps: float, tracer: Tracer)
     sil, node_edge, P = sk.silhouette_edge_ids, sk.node_edge, sk.node_point
     u = V[E[sil[node_edge], 1]] - V[E[sil[node_edge], 0]]
     O = _free_offset(light, P, u, sk.silhouette_free_side[node_edge], Tolerances(eps).free_offset)
-    back = tracer.trace(O, -light.travel(O), Tolerances(eps).ray_start, light.distance(O) - eps)
+    back = _towards_light(tracer, light, O, eps)
     fw = tracer.trace(O, light.travel(O), 0.0, np.inf)
     tb = np.where(np.isfinite(back.solid_t), back.solid_t, np.nan)
     tf = np.where(np.isfinite(fw.solid_t), fw.solid_t, np.nan)
