@@ -99,7 +99,7 @@ def _merge_close(face: np.ndarray, xy: np.ndarray, g: float) -> np.ndarray:
             keys.append(np.unique(k1, return_inverse=True)[1].ravel())
         else:
             k = np.stack([face, q[:, 0], q[:, 1]], axis=1)
-            keys.append(np.unique(k, axis=0, return_inverse=True)[1].ravel())
+            keys.append(G.unique_rows(k)[1])
     for _ in range(Tolerances.merge_rounds):
         old = lab
         for inv in keys:

@@ -51,6 +51,22 @@ def group_starts(sorted_keys: np.ndarray) -> np.ndarray:
     return np.r_[True, k[1:] != k[:-1]] if len(k) else np.zeros(0, bool)
 
 
+def unique_rows(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of a 2-D array in lexicographic order and each row's index among them:
+    ``np.unique(X, axis=0, return_inverse=True)``, by a lexsort of the columns (several times
+    faster than numpy's structured sort of whole rows)."""
+    X = np.asarray(X)
+    if X.ndim != 2 or not len(X):
+        u, inv = np.unique(X, axis=0, return_inverse=True)
+        return u, inv.reshape(-1)
+    o = np.lexsort(X.T[::-1])
+    Xs = X[o]
+    new = np.r_[True, (Xs[1:] != Xs[:-1]).any(axis=1)]
+    inv = np.empty(len(X), dtype=np.int64)
+    inv[o] = np.cumsum(new) - 1
+    return Xs[new], inv
+
+
 def pack_keys(*cols: np.ndarray, bounds: tuple[int, ...]) -> np.ndarray:
     """One int64 key per row of non-negative integer columns (col k < bounds[k]): equal rows get
     equal keys and keys sort like the rows (lexicographically). Mixed radix while the product of
@@ -66,8 +82,7 @@ def pack_keys(*cols: np.ndarray, bounds: tuple[int, ...]) -> np.ndarray:
         return key
     if not len(cols[0]):
         return np.zeros(0, np.int64)
-    _, inv = np.unique(np.stack(cols, axis=1), axis=0, return_inverse=True)
-    return inv.reshape(-1).astype(np.int64)
+    return unique_rows(np.stack(cols, axis=1))[1]
 
 
 def _row_hash(X: np.ndarray) -> np.ndarray:

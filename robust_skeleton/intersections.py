@@ -31,19 +31,57 @@ def _grid_pairs(tv: np.ndarray, ids: np.ndarray, eps: float) -> tuple[np.ndarray
     item, key, h, base = U.box_cells(lo, hi)
     first = np.floor((lo - base) / h).astype(np.int64)  # each box's lowest cell
     lo_ax, hi_ax = np.ascontiguousarray(lo.T), np.ascontiguousarray(hi.T)
+    first_ax = np.ascontiguousarray(first.T)
     out = []
-    for a, b, k in G.pairs_in_groups_keyed(key, item):
-        for ax in range(3):  # the boxes overlap on every axis (1-D gathers, survivors only)
+    for a, b, k in _x_overlaps_in_cells(key, item, lo_ax[0], hi_ax[0]):
+        for ax in (1, 2):  # the boxes overlap on y and z too (1-D gathers, survivors only)
             ok = (lo_ax[ax][a] <= hi_ax[ax][b]) & (lo_ax[ax][b] <= hi_ax[ax][a])
             a, b, k = a[ok], b[ok], k[ok]
-        c = np.maximum(first[a], first[b])
-        home = (c[:, 0] * U.GRID_M + c[:, 1]) * U.GRID_M + c[:, 2] == k
-        a, b = a[home], b[home]
+        home = np.maximum(first_ax[0][a], first_ax[0][b]) * U.GRID_M
+        home = (home + np.maximum(first_ax[1][a], first_ax[1][b])) * U.GRID_M
+        home += np.maximum(first_ax[2][a], first_ax[2][b])
+        keep = home == k
+        a, b = a[keep], b[keep]
         out.append(np.minimum(a, b) * len(ids) + np.maximum(a, b))
     if not out:
         return ids[:0], ids[:0]
     pk = np.sort(np.concatenate(out))
     return ids[pk // len(ids)], ids[pk % len(ids)]
+
+
+def _x_overlaps_in_cells(key: np.ndarray, item: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                         max_pairs: int = 4_000_000):
+    """Pairs (a, b, cell key) of the items listed in one cell (once each) whose intervals
+    [lo, hi] overlap, in chunks of about ``max_pairs``: a sweep in each cell, its items sorted
+    by lo, so that only pairs overlapping on this axis are ever made. Bounds are compared
+    through their ranks among all lo values (integers: exact, whatever the coordinates)."""
+    if key.size == 0:
+        return
+    s_lo = np.sort(lo)
+    lo_rank = np.searchsorted(s_lo, lo, side="left")
+    hi_rank = np.searchsorted(s_lo, hi, side="right") - 1  # the last rank with lo <= hi
+    cells, gid = np.unique(key, return_inverse=True)
+    gid = gid.ravel()
+    m = np.int64(len(lo) + 1)
+    comp = gid.astype(np.int64) * m + lo_rank[item]
+    o = np.argsort(comp, kind="stable")
+    comp, it = comp[o], item[o]
+    g = gid[o]
+    # for each entry, the entries after it in its cell whose lo is at most its hi
+    end = np.searchsorted(comp, g.astype(np.int64) * m + hi_rank[it], side="right")
+    pos = np.arange(len(comp))
+    cnt = end - pos - 1
+    csum = np.cumsum(cnt)
+    total = int(csum[-1]) if csum.size else 0
+    cuts = np.searchsorted(csum, np.arange(max_pairs, total, max_pairs), side="left")
+    bounds = np.r_[0, cuts + 1, len(comp)]
+    for s, e in zip(bounds[:-1], bounds[1:], strict=True):
+        if e <= s:
+            continue
+        c = cnt[s:e]
+        pa = np.repeat(pos[s:e], c)
+        pb = pa + 1 + G.ragged_arange(c)
+        yield it[pa], it[pb], cells[g[pa]]
 
 
 def _cross_points(T: np.ndarray, n: np.ndarray, q: np.ndarray, eps, on_plane=None):

@@ -372,8 +372,8 @@ def merge_equal(arr: Arrangement, graph: Graph, verts, cyc: Cycles, regions: Reg
     ``lit_r``: a flag per region, or a row of flags per region (one per light: pieces merge
     where every flag agrees)."""
     if lit_r.ndim == 2:
-        rows, label = np.unique(lit_r, axis=0, return_inverse=True)
-        regions, label = merge_equal(arr, graph, verts, cyc, regions, label.reshape(-1))
+        rows, label = G.unique_rows(lit_r)
+        regions, label = merge_equal(arr, graph, verts, cyc, regions, label)
         return regions, rows[label]
     sc = arr.scene
     split_reg = regions.cycle >= 0

@@ -166,8 +166,7 @@ class Scene:
         """Welded vertex id per vertex: exact duplicates and points in the same fine cell merge."""
         g = self.diagonal * 1e-9
         q = np.round((self.vertices - self.bbox[0]) / g).astype(np.int64)
-        _, inv = np.unique(q, axis=0, return_inverse=True)
-        return inv.ravel()
+        return G.unique_rows(q)[1]
 
     @cached_property
     def edges(self) -> np.ndarray:
