@@ -97,8 +97,11 @@ class Tracer:
         self.empty = self.tri_ids.size == 0
         if not self.empty:
             self._emb = rtcs.EmbreeScene(robust=True)
-            verts = (tv[self.tri_ids] - self.center).astype(np.float32)
-            TriangleMesh(self._emb, verts)
+            # indexed: each vertex is handed over once (the same float32 corners as the
+            # triangles' own, and embreex copies a vertex list about twice as fast)
+            used, idx = np.unique(scene.corner_verts[tris[self.tri_ids]], return_inverse=True)
+            verts = (scene.vertices[used] - self.center).astype(np.float32)
+            TriangleMesh(self._emb, verts, idx.reshape(-1, 3).astype(np.int32))
         self.n_queries = 0
         self.n_rays = 0
         self._grid = None
