@@ -26,14 +26,15 @@ def _grid_pairs(tv: np.ndarray, ids: np.ndarray, eps: float) -> tuple[np.ndarray
     """Pairs of triangles whose boxes (grown by eps) overlap, each once (a < b, sorted). A pair
     is kept in one cell of the grid only, the one holding the lower corner of the two boxes'
     overlap, so that no pass over all pairs is needed to deduplicate them."""
-    lo = tv[ids].min(1) - eps
-    hi = tv[ids].max(1) + eps
+    T = tv[ids]
+    lo = np.minimum(np.minimum(T[:, 0], T[:, 1]), T[:, 2]) - eps
+    hi = np.maximum(np.maximum(T[:, 0], T[:, 1]), T[:, 2]) + eps
     item, key, h, base = U.box_cells(lo, hi)
     first = np.floor((lo - base) / h).astype(np.int64)  # each box's lowest cell
     lo_ax, hi_ax = np.ascontiguousarray(lo.T), np.ascontiguousarray(hi.T)
     first_ax = np.ascontiguousarray(first.T)
     out = []
-    for a, b, k in _x_overlaps_in_cells(key, item, lo_ax[0], hi_ax[0]):
+    for a, b, k in _x_overlaps_in_cells(key, item, lo_ax[0], hi_ax[0], first_ax[0]):
         for ax in (1, 2):  # the boxes overlap on y and z too (1-D gathers, survivors only)
             ok = (lo_ax[ax][a] <= hi_ax[ax][b]) & (lo_ax[ax][b] <= hi_ax[ax][a])
             a, b, k = a[ok], b[ok], k[ok]
@@ -50,11 +51,13 @@ def _grid_pairs(tv: np.ndarray, ids: np.ndarray, eps: float) -> tuple[np.ndarray
 
 
 def _x_overlaps_in_cells(key: np.ndarray, item: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                         max_pairs: int = 4_000_000):
+                         first: np.ndarray, max_pairs: int = 4_000_000):
     """Pairs (a, b, cell key) of the items listed in one cell (once each) whose intervals
     [lo, hi] overlap, in chunks of about ``max_pairs``: a sweep in each cell, its items sorted
     by lo, so that only pairs overlapping on this axis are ever made. Bounds are compared
-    through their ranks among all lo values (integers: exact, whatever the coordinates)."""
+    through their ranks among all lo values (integers: exact, whatever the coordinates). Two
+    items that both begin in an earlier cell on this axis (``first``: each item's first cell
+    index on it) are not paired there: that cell is not their overlap's home."""
     if key.size == 0:
         return
     s_lo = np.sort(lo)
@@ -67,10 +70,15 @@ def _x_overlaps_in_cells(key: np.ndarray, item: np.ndarray, lo: np.ndarray, hi: 
     o = np.argsort(comp, kind="stable")
     comp, it = comp[o], item[o]
     g = gid[o]
-    # for each entry, the entries after it in its cell whose lo is at most its hi
+    # for each entry, the entries after it in its cell whose lo is at most its hi; entries that
+    # begin before the cell come first in it (their lo is below the cell's) and skip each other
     end = np.searchsorted(comp, g.astype(np.int64) * m + hi_rank[it], side="right")
     pos = np.arange(len(comp))
-    cnt = end - pos - 1
+    before = first[it] < cells[g] // (U.GRID_M * U.GRID_M)
+    gstart = np.searchsorted(g, g, side="left")
+    here = gstart + np.bincount(g, weights=before, minlength=len(cells)).astype(np.int64)[g]
+    qlo = np.where(before, np.maximum(pos + 1, here), pos + 1)
+    cnt = np.maximum(end - qlo, 0)
     csum = np.cumsum(cnt)
     total = int(csum[-1]) if csum.size else 0
     cuts = np.searchsorted(csum, np.arange(max_pairs, total, max_pairs), side="left")
@@ -80,7 +88,7 @@ def _x_overlaps_in_cells(key: np.ndarray, item: np.ndarray, lo: np.ndarray, hi: 
             continue
         c = cnt[s:e]
         pa = np.repeat(pos[s:e], c)
-        pb = pa + 1 + G.ragged_arange(c)
+        pb = np.repeat(qlo[s:e], c) + G.ragged_arange(c)
         yield it[pa], it[pb], cells[g[pa]]
 
 
@@ -138,14 +146,17 @@ def _pair_elements(scene: Scene, eps: float, tn: np.ndarray, off: np.ndarray, w:
     # an edge that is a diagonal inside one face is a contact line across that face (a fin), and
     # triangles sharing a vertex may still cross beyond it: those stay
     keep = tface[a] != tface[b]
-    match = w[a][:, :, None] == w[b][:, None, :]  # (m, 3, 3): corner i of a is corner j of b
-    nshare = match.sum((1, 2))
+    # corner i of a is corner j of b: nine 1-D comparisons (numpy reduces short axes slowly);
+    # the corners of a (of b) that are corners of the other, and how many corner pairs match
+    wa, wb = w[a].T, w[b].T
+    eq = [[wa[i] == wb[j] for j in range(3)] for i in range(3)]
+    on_a = np.stack([eq[i][0] | eq[i][1] | eq[i][2] for i in range(3)], axis=1)
+    on_b = np.stack([eq[0][j] | eq[1][j] | eq[2][j] for j in range(3)], axis=1)
+    nshare = sum(e.astype(np.int8) for row in eq for e in row)
     two = np.flatnonzero(keep & (nshare == 2))
     if two.size:
-        ia = match[two].any(2)  # corners of a on the shared edge
-        ib = match[two].any(1)
-        ka = _edge_of_corners(ia)
-        kb = _edge_of_corners(ib)
+        ka = _edge_of_corners(on_a[two])  # the shared edge in each
+        kb = _edge_of_corners(on_b[two])
         common = treal[a[two], ka] & treal[b[two], kb]
         keep[two[common]] = False
     keep &= nshare < 3
@@ -157,23 +168,24 @@ def _pair_elements(scene: Scene, eps: float, tn: np.ndarray, off: np.ndarray, w:
     # rounding. Faces with more corners keep eps planes (their triangles meet along diagonals).
     fs = scene.face_sizes
     vpair = (nshare == 1) & (fs[tface[a]] == 3) & (fs[tface[b]] == 3)
-    a, b, match, vpair = a[keep], b[keep], match[keep], vpair[keep]
+    a, b, on_a, on_b, vpair = a[keep], b[keep], on_a[keep], on_b[keep], vpair[keep]
     # cheap reject of vertex-sharing pairs: the other two corners of one both strictly on one
     # side of the other's plane
     rnd = 1e-6 * eps
     vi = np.flatnonzero(vpair)
     keep = np.ones(len(a), bool)
-    for T_, n_, ax in ((a, b, 2), (b, a, 1)):  # the second side only for the pairs the first kept
-        sh = match[vi].any(ax)
+    for T_, n_, on in ((a, b, on_a), (b, a, on_b)):  # the second side only for the pairs the first kept
+        sh = on[vi]
         dd = np.einsum("mkj,mj->mk", tv[T_[vi]], tn[n_[vi]]) - off[n_[vi], None]
-        out = ((dd > rnd) | sh).all(1) | ((dd < -rnd) | sh).all(1)
+        up, dn = (dd > rnd) | sh, (dd < -rnd) | sh
+        out = (up[:, 0] & up[:, 1] & up[:, 2]) | (dn[:, 0] & dn[:, 1] & dn[:, 2])
         keep[vi[out]] = False
         vi = vi[~out]
-    a, b, match, vp = a[keep], b[keep], match[keep], vpair[keep]
+    a, b, vp = a[keep], b[keep], vpair[keep]
     A, B, nA, nB = tv[a], tv[b], tn[a], tn[b]
     thr = np.where(vp, rnd, eps)
-    onA = vp[:, None] & match.any(2)
-    onB = vp[:, None] & match.any(1)
+    onA = vp[:, None] & on_a[keep]
+    onB = vp[:, None] & on_b[keep]
     dA, pA, vA, alA, crA = _cross_points(A, nB, B[:, 0], thr, onA)
     dB, pB, vB, alB, crB = _cross_points(B, nA, A[:, 0], thr, onB)
     coplanar = (dA == 0).all(1) | (dB == 0).all(1)
