@@ -415,21 +415,50 @@ def classify_regions(scene, light, eps, tracer: Tracer, regions: Regions, verts,
     ``Tolerances.ray_start`` from its region's outline; the others are decided by the blocker
     fan and count far less. Regions where no ray was certain get a second, denser set of
     points, so that a region is not flagged by rays that all graze a boundary."""
-    clear = Tolerances(eps).ray_start
+    tol = Tolerances(eps)
     sr, P, dist = sample_points(scene, regions, verts, arr, clearance=True)
-    blocked, certain = shadow_rays(light, eps, tracer, P, regions.face[sr])
-    certain &= dist > clear
+    face = regions.face[sr]
+    D, tmax, blocked, certain, er, et = _shadow_events(light, eps, tracer, P, face)
+    certain &= dist > tol.ray_start
     n_reg = len(regions.face)
     sure = np.bincount(sr, weights=certain, minlength=n_reg) > 0
     if not sure.all():
         sr2, P2, d2 = sample_points(scene, regions, verts, arr, ranks=(0, 8), fracs=(0.2, 0.8),
                                     only=~sure, clearance=True)
-        b2, c2 = shadow_rays(light, eps, tracer, P2, regions.face[sr2])
-        c2 &= d2 > clear
-        sr, blocked, certain = np.r_[sr, sr2], np.r_[blocked, b2], np.r_[certain, c2]
-    w = np.where(certain, 1.0, Tolerances(eps).graze_vote)
+        f2 = regions.face[sr2]
+        D2, t2, b2, c2, er2, et2 = _shadow_events(light, eps, tracer, P2, f2)
+        c2 &= d2 > tol.ray_start
+        er = np.r_[er, er2 + len(sr)]
+        et = np.r_[et, et2]
+        sr, P, D, tmax, face = np.r_[sr, sr2], np.r_[P, P2], np.r_[D, D2], np.r_[tmax, t2], np.r_[face, f2]
+        blocked, certain = np.r_[blocked, b2], np.r_[certain, c2]
+    # the blocker fan decides the rays that graze, which count graze_vote each: only where the
+    # certain rays' votes cancel, or there are none, can they change a region's answer
+    n_ray = np.bincount(sr, minlength=n_reg)
+    sure_vote = np.bincount(sr, weights=np.where(certain, np.where(blocked, 1.0, -1.0), 0.0),
+                            minlength=n_reg)
+    open_ = np.abs(sure_vote) <= n_ray * tol.graze_vote
+    ev = open_[sr[er]]
+    if ev.any():
+        blocked |= tracer.fan_blocked(P, D, er[ev], et[ev], eps, tmax, ignore=face)
+    w = np.where(certain, 1.0, tol.graze_vote)
     vote = np.bincount(sr, weights=np.where(blocked, w, -w), minlength=n_reg)
     return vote <= 0
+
+
+def _shadow_events(light, eps, tracer: Tracer, P, face):
+    """Shadow rays from points P on the given faces, up to the blocker fan: directions, lengths,
+    blocked outright (or through an edge), certain, and the grazing events (ray, t) that the
+    fan is to decide (:func:`shadow_rays`)."""
+    D, tmax, tr, blocked = _trace_shadow(light, eps, tracer, P, face)
+    certain = ~tr.unresolved
+    free = np.flatnonzero(~blocked)
+    pr, pt = tracer.probe(P, D, free, eps, tmax, ignore=face)
+    gsel = ~blocked[tr.graze_ray]
+    er = np.concatenate([tr.graze_ray[gsel], pr])
+    et = np.concatenate([tr.graze_t[gsel], pt])
+    certain[er] = False
+    return D, tmax, blocked, certain, er, et
 
 
 def shadow_rays(light, eps, tracer: Tracer, P, face):
@@ -439,16 +468,9 @@ def shadow_rays(light, eps, tracer: Tracer, P, face):
     of a lamp do not block it. Rays that nothing blocks outright may still pass within eps of
     surfaces (grazes, or no hit at all along an edge or in a face's plane): the blocker fan of
     what they meet decides (seed 5.5.4-5.5.7), and they are not certain."""
-    D, tmax, tr, blocked = _trace_shadow(light, eps, tracer, P, face)
-    certain = ~tr.unresolved
-    free = np.flatnonzero(~blocked)
-    pr, pt = tracer.probe(P, D, free, eps, tmax, ignore=face)
-    gsel = ~blocked[tr.graze_ray]
-    er = np.concatenate([tr.graze_ray[gsel], pr])
-    et = np.concatenate([tr.graze_t[gsel], pt])
+    D, tmax, blocked, certain, er, et = _shadow_events(light, eps, tracer, P, face)
     if er.size:
         blocked |= tracer.fan_blocked(P, D, er, et, eps, tmax, ignore=face)
-        certain[er] = False
     return blocked, certain
 
 
