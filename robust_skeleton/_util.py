@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
 from . import grouping as G
@@ -133,3 +137,43 @@ def cells_of(il: np.ndarray, ih: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     cy = il[item, 1] + (r // nx) % ny
     cz = il[item, 2] + r // (nx * ny)
     return item, (cx * GRID_M + cy) * GRID_M + cz
+
+
+_pool: ThreadPoolExecutor | None = None
+_in_pool = threading.local()
+
+
+def n_threads() -> int:
+    """Threads for work that splits into independent parts (Embree and numpy's loops release
+    the GIL): ``EXACT_SHADOWS_THREADS`` if set, else the machine's cores, at most 8."""
+    env = os.environ.get("EXACT_SHADOWS_THREADS", "").strip()
+    if env:
+        return max(1, int(env))
+    return max(1, min(os.cpu_count() or 1, 8))
+
+
+def parallel_map(fn, parts) -> list:
+    """``[fn(p) for p in parts]``, the parts run side by side on a shared pool of
+    :func:`n_threads` threads (in order, serially, with one thread, one part, or when called
+    from a part itself). Each part must be independent: the results are the same either way."""
+    global _pool
+    parts = list(parts)
+    k = n_threads()
+    if k <= 1 or len(parts) <= 1 or getattr(_in_pool, "on", False):
+        return [fn(p) for p in parts]
+    if _pool is None or _pool._max_workers != k:
+        _pool = ThreadPoolExecutor(k, thread_name_prefix="exact-shadows")
+
+    def run(p):
+        _in_pool.on = True
+        return fn(p)
+
+    return list(_pool.map(run, parts))
+
+
+def even_slices(n: int, k: int, min_size: int) -> list[slice]:
+    """At most k contiguous slices of range(n), each of at least min_size items (one slice
+    when n is smaller than 2 x min_size)."""
+    k = max(1, min(k, n // max(min_size, 1)))
+    cuts = np.linspace(0, n, k + 1).astype(np.int64)
+    return [slice(int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:], strict=True)]

@@ -128,8 +128,9 @@ def compute_ielements(scene: Scene, eps: float, tri_ids: np.ndarray) -> IElement
     w = scene.weld[scene.corner_verts[tris]]
     off = U.rowdot(tn, tv[:, 0])
     step = 400_000  # pairs per chunk: bounds the memory of the per-pair arrays
-    parts = [_pair_elements(scene, eps, tn, off, w, a[i:i + step], b[i:i + step])
-             for i in range(0, len(a), step)]
+    scene.corner_edge, scene.corner_next  # noqa: B018 (built here, not in the threads)
+    parts = U.parallel_map(lambda i: _pair_elements(scene, eps, tn, off, w, a[i:i + step], b[i:i + step]),
+                           range(0, len(a), step))
     if not parts:
         z = np.zeros(0, np.int64)
         return IElements(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 2), np.int64), z, np.zeros(0), z)

@@ -3,6 +3,7 @@ arcs) -> split -> classify -> merge -> self-check -> output. Each phase lives in
 
 from __future__ import annotations
 
+import threading
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -60,6 +61,7 @@ class _Timer:
         self.t = {}
         self.progress = progress
         self.step = None  # (k, n): the light whose skeleton is being built
+        self._lock = threading.Lock()  # progress is reported from the threads of a study's steps
 
     def _fraction(self, name, step):
         f = _PHASE_START.get(name, 0.0)
@@ -74,15 +76,28 @@ class _Timer:
     def report(self, name, k, n):
         """Progress within a phase that runs once per light (classification)."""
         if self.progress is not None and n > 1:
-            self.progress(*self._fraction(name, (k, n)))
+            with self._lock:
+                self.progress(*self._fraction(name, (k, n)))
 
     @contextmanager
     def __call__(self, name):
         if self.progress is not None:
-            self.progress(*self._fraction(name, self.step))
+            with self._lock:
+                self.progress(*self._fraction(name, self.step))
         t0 = time.perf_counter()
         yield
         self.t[name] = self.t.get(name, 0.0) + time.perf_counter() - t0
+
+    def for_step(self, step) -> _Timer:
+        """A timer for one light's phases (its own seconds; progress through this one's)."""
+        t = _Timer(self.progress)
+        t.step, t._lock = step, self._lock
+        return t
+
+    def add(self, other: _Timer) -> None:
+        """Add another timer's seconds (a light's phases, timed on their own) to these."""
+        for k, v in other.t.items():
+            self.t[k] = self.t.get(k, 0.0) + v
 
 
 def _light_free(scene: Scene, eps: float, timer):
@@ -136,16 +151,20 @@ def _pieces(scene: Scene, lights: list, eps: float, timer, validate_nodes: bool 
     sun study) the split is the overlay of all their boundaries, so that every piece has one
     state under each light."""
     scene, back_map, tracer, iel = _light_free(scene, eps, timer)
-    sides_l, segs_l, sks = [], [], []
-    for k, light in enumerate(lights):
-        timer.step = (k, len(lights))
-        with timer("silhouettes"):
-            sides = edge_sides(scene, light, eps)
-        sk, segs = build_skeleton(scene, light, eps, tracer, iel, timer, sides)
-        sides_l.append(sides)
-        segs_l.append(segs)
-        sks.append(sk)
-    timer.step = None
+
+    def skeleton_of(k):
+        # each light's skeleton is its own: a study builds them side by side (U.parallel_map),
+        # each with a timer of its own whose seconds are added to the run's
+        t = timer.for_step((k, len(lights)))
+        with t("silhouettes"):
+            sides = edge_sides(scene, lights[k], eps)
+        sk, segs = build_skeleton(scene, lights[k], eps, tracer, iel, t, sides)
+        return sides, segs, sk, t
+
+    built = U.parallel_map(skeleton_of, range(len(lights)))
+    for *_, t in built:
+        timer.add(t)
+    sides_l, segs_l, sks = ([b[i] for b in built] for i in range(3))
     counts = {}
     if validate_nodes:
         with timer("validation"):
@@ -168,16 +187,19 @@ def _pieces(scene: Scene, lights: list, eps: float, timer, validate_nodes: bool 
         if len(lights) > 1:
             areas = region_areas(scene, regions, verts, arr)
             shared = _shared_edges(scene, regions, verts, arr, areas)
-        for k, light in enumerate(lights):
-            timer.report("classify", k, len(lights))
-            if len(lights) == 1:
-                nbrs = region_neighbours(scene, eps, sides_l[k], segs_l[k], regions, verts)
-                lit[:, k], nf, nc = classify(scene, light, eps, tracer, regions, verts, arr, nbrs)
-            else:
-                lit[:, k], nf, nc = _classify_step(scene, light, eps, tracer, regions, verts, arr,
-                                                   sides_l[k], segs_l[k], shared, on_light[k], areas)
-            n_fast += nf
-            n_cell += nc
+        if len(lights) == 1:
+            nbrs = region_neighbours(scene, eps, sides_l[0], segs_l[0], regions, verts)
+            lit[:, 0], n_fast, n_cell = classify(scene, lights[0], eps, tracer, regions, verts, arr, nbrs)
+        else:
+            def step(k):  # each step's flags are its own: the steps run side by side
+                timer.report("classify", k, len(lights))
+                return _classify_step(scene, lights[k], eps, tracer, regions, verts, arr,
+                                      sides_l[k], segs_l[k], shared, on_light[k], areas)
+
+            for k, (lit_k, nf, nc) in enumerate(U.parallel_map(step, range(len(lights)))):
+                lit[:, k] = lit_k
+                n_fast += nf
+                n_cell += nc
     with timer("merge"):
         regions, lit = merge_equal(arr, graph, verts, cyc, regions, lit)
         regions, lit = restore_missing(scene, lights, eps, tracer, regions, lit, verts, arr)

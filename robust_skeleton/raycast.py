@@ -3,6 +3,7 @@ classification decides whether it blocks (FullStab) or is only grazed (continue 
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -102,8 +103,13 @@ class Tracer:
             used, idx = np.unique(scene.corner_verts[tris[self.tri_ids]], return_inverse=True)
             verts = (scene.vertices[used] - self.center).astype(np.float32)
             TriangleMesh(self._emb, verts, idx.reshape(-1, 3).astype(np.int32))
+            # the first query builds the BVH: here, before any batch is split across threads
+            one = np.zeros((1, 3), np.float32)
+            self._emb.run(one, np.array([[0, 0, 1]], np.float32), output=1)
         self.n_queries = 0
         self.n_rays = 0
+        self._count_lock = threading.Lock()
+        self._lazy_lock = threading.RLock()
         self._grid = None
         self._across = None
 
@@ -111,6 +117,10 @@ class Tracer:
     def across(self) -> np.ndarray:
         """(t,3) the triangle across each face edge of each triangle when exactly two triangles
         (of two faces) share that welded edge, else -1."""
+        with self._lazy_lock:
+            return self._across_locked()
+
+    def _across_locked(self) -> np.ndarray:
         if self._across is None:
             sc = self.scene
             tris, tface, treal = sc.triangles
@@ -173,9 +183,10 @@ class Tracer:
     @property
     def grid(self) -> _TriangleGrid:
         """The triangles in a 3-D grid, built on first use (only rays that graze need it)."""
-        if self._grid is None:
-            self._grid = _TriangleGrid(self.tri_v, self.tri_ids, self.eps)
-        return self._grid
+        with self._lazy_lock:  # built once, whichever thread asks first
+            if self._grid is None:
+                self._grid = _TriangleGrid(self.tri_v, self.tri_ids, self.eps)
+            return self._grid
 
     def in_plane_of(self, tri: np.ndarray, face: np.ndarray) -> np.ndarray:
         """Whether each triangle lies in the plane of the paired face (every corner within
@@ -190,8 +201,17 @@ class Tracer:
         """One Embree INTERSECT batch: (triangle id or -1, t)."""
         if self.empty or len(O) == 0:
             return np.full(len(O), -1, dtype=np.int64), np.full(len(O), np.inf)
-        self.n_queries += 1
-        self.n_rays += len(O)
+        with self._count_lock:  # casts may come from several threads (a study's steps)
+            self.n_queries += 1
+            self.n_rays += len(O)
+        # a large batch is cast in parts side by side (each ray's answer is its own)
+        parts = U.parallel_map(lambda sl: self._cast_part(O[sl], D[sl], tmax[sl]),
+                               U.even_slices(len(O), U.n_threads(), 50_000))
+        if len(parts) == 1:
+            return parts[0]
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+    def _cast_part(self, O: np.ndarray, D: np.ndarray, tmax: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         o = (O - self.center).astype(np.float32)
         d = D.astype(np.float32)
         dist = np.minimum(tmax, 1e30).astype(np.float32)
