@@ -65,7 +65,8 @@ class _TriangleGrid:
             ok = cells[j] == key
             q, j = q[ok], j[ok]
             c = start[j + 1] - start[j]
-            for sl in G.weight_chunks(c, 2_000_000):  # bounds memory where cells are crowded
+
+            def part(sl, q=q, j=j, c=c, start=start, elo=elo, ehi=ehi, tri=tri):
                 qc = np.repeat(q[sl], c[sl])
                 e = np.repeat(start[j[sl]], c[sl]) + G.ragged_arange(c[sl])
                 # box test one axis at a time, keeping only the survivors
@@ -73,9 +74,21 @@ class _TriangleGrid:
                     p = P[qc, ax]
                     m = (p >= elo[e, ax] - r) & (p <= ehi[e, ax] + r)
                     qc, e = qc[m], e[m]
+                return qc, tri[e]
+
+            # chunks bound memory where cells are crowded; they run side by side
+            for qc, te in U.parallel_map(part, _split_chunks(c, 2_000_000, 200_000)):
                 qs.append(qc)
-                ts.append(tri[e])
+                ts.append(te)
         return G.unique_pairs(np.concatenate(qs), np.concatenate(ts))
+
+
+def _split_chunks(weights: np.ndarray, max_total: int, min_part: int) -> list[slice]:
+    """Weight chunks of at most ``max_total`` (G.weight_chunks), and at least as many as there
+    are threads when the total weight allows parts of ``min_part``."""
+    total = int(np.sum(weights))
+    k = max(1, min(U.n_threads(), total // max(min_part, 1)))
+    return list(G.weight_chunks(weights, min(max_total, -(-total // k) if total else max_total)))
 
 
 class Tracer:

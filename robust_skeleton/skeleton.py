@@ -187,9 +187,9 @@ def _crossings(scene, light, sil, gp0, gp1, gid, eps, chunk=4000):
     light (light + E + E nodes), including edges running along them within eps. Works through the
     silhouette edges in chunks to bound memory."""
     grid = _ChartGrid(light, gp0, gp1, eps)
-    out = [_crossings_chunk(scene, light, grid, sil, gp0, gp1, gid, eps,
-                            np.arange(i, min(i + chunk, len(sil))))
-           for i in range(0, max(len(sil), 1), chunk)]
+    out = U.parallel_map(lambda i: _crossings_chunk(scene, light, grid, sil, gp0, gp1, gid, eps,
+                                                    np.arange(i, min(i + chunk, len(sil)))),
+                         range(0, max(len(sil), 1), chunk))
     return (np.concatenate([o[0] for o in out]), np.concatenate([o[1] for o in out]),
             np.concatenate([o[2] for o in out]), sum(o[3] for o in out))
 
