@@ -177,3 +177,11 @@ def even_slices(n: int, k: int, min_size: int) -> list[slice]:
     k = max(1, min(k, n // max(min_size, 1)))
     cuts = np.linspace(0, n, k + 1).astype(np.int64)
     return [slice(int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
+
+
+def thread_chunks(weights: np.ndarray, max_total: int, min_part: int) -> list[slice]:
+    """Consecutive chunks of items of total weight at most ``max_total`` (G.weight_chunks), and
+    at least as many as there are threads when the total allows parts of ``min_part``."""
+    total = int(np.sum(weights))
+    k = max(1, min(n_threads(), total // max(min_part, 1)))
+    return list(G.weight_chunks(weights, min(max_total, -(-total // k) if total else max_total)))

@@ -432,8 +432,9 @@ class Arrangement:
         counts = np.bincount(graph.face, minlength=self.scene.n_faces)
         counts = counts[counts > 0]
         starts = G.offsets_from_sizes(counts)
-        parts = [self._cycles_chunk(graph, verts, o[starts[sl.start]:starts[sl.stop]])
-                 for sl in G.weight_chunks(counts, max_edges)]
+        parts = U.parallel_map(
+            lambda sl: self._cycles_chunk(graph, verts, o[starts[sl.start]:starts[sl.stop]]),
+            U.thread_chunks(counts, max_edges, 50_000))
         if not parts:
             return self._cycles_chunk(graph, verts, o)[0]
         # cycles in the order of their leaders (by edge index: every cycle holds a half-edge

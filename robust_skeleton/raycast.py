@@ -77,18 +77,10 @@ class _TriangleGrid:
                 return qc, tri[e]
 
             # chunks bound memory where cells are crowded; they run side by side
-            for qc, te in U.parallel_map(part, _split_chunks(c, 2_000_000, 200_000)):
+            for qc, te in U.parallel_map(part, U.thread_chunks(c, 2_000_000, 200_000)):
                 qs.append(qc)
                 ts.append(te)
         return G.unique_pairs(np.concatenate(qs), np.concatenate(ts))
-
-
-def _split_chunks(weights: np.ndarray, max_total: int, min_part: int) -> list[slice]:
-    """Weight chunks of at most ``max_total`` (G.weight_chunks), and at least as many as there
-    are threads when the total weight allows parts of ``min_part``."""
-    total = int(np.sum(weights))
-    k = max(1, min(U.n_threads(), total // max(min_part, 1)))
-    return list(G.weight_chunks(weights, min(max_total, -(-total // k) if total else max_total)))
 
 
 class Tracer:
