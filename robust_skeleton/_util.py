@@ -168,7 +168,13 @@ def parallel_map(fn, parts) -> list:
         _in_pool.on = True
         return fn(p)
 
-    return list(_pool.map(run, parts))
+    futures = [_pool.submit(run, p) for p in parts]
+    try:
+        return [f.result() for f in futures]
+    except BaseException:
+        for f in futures:  # an error or a cancel: the parts not yet started do not start
+            f.cancel()
+        raise
 
 
 def even_slices(n: int, k: int, min_size: int) -> list[slice]:

@@ -450,3 +450,88 @@ def test_row_cross_is_numpy_cross_bit_for_bit():
     assert np.array_equal(row_cross(d, B), np.cross(d, B))
     T, S = rng.normal(size=(300, 3, 3)), rng.normal(size=(300, 3, 3))
     assert np.array_equal(row_cross(T, S), np.cross(T, S))
+
+
+def test_unique_rows_is_numpy_unique():
+    """grouping.unique_rows (welding, merge_equal's rows of flags) gives np.unique(axis=0)'s
+    rows and inverse exactly: integers with repeats, flags, one column, no rows."""
+    from robust_skeleton.grouping import unique_rows
+
+    rng = np.random.default_rng(5)
+    cases = [rng.integers(-3, 3, (int(rng.integers(1, 300)), int(rng.integers(1, 5)))) for _ in range(40)]
+    cases += [rng.random((200, 17)) < 0.3, np.zeros((0, 3), np.int64), np.ones((5, 1), bool)]
+    for X in cases:
+        u, inv = unique_rows(X)
+        u2, inv2 = np.unique(X, axis=0, return_inverse=True)
+        assert np.array_equal(u, u2) and np.array_equal(inv, inv2.reshape(-1))
+
+
+def test_grid_pairs_are_every_overlapping_box_pair():
+    """The intersections' broad phase (a sweep along x in each grid cell, pairs kept in their
+    overlap's home cell) yields every pair of triangles whose eps-grown boxes overlap, once:
+    brute force over all pairs, on triangles snapped to a coarse lattice so that boxes touch
+    exactly, share bounds and start in the same cells."""
+    from robust_skeleton.intersections import _grid_pairs
+
+    rng = np.random.default_rng(3)
+    for trial in range(6):
+        n = 400
+        base = np.round(rng.uniform(0, 6, (n, 1, 3)) * 4) / 4
+        tv = base + np.round(rng.uniform(0, 1.0, (n, 3, 3)) * 4) / 4 * (0.2 + trial * 0.3)
+        ids = np.arange(n)
+        eps = 0.0 if trial % 2 else 1e-3
+        a, b = _grid_pairs(tv, ids, eps)
+        lo, hi = tv.min(1) - eps, tv.max(1) + eps
+        ov = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
+        i, j = np.nonzero(np.triu(ov, 1))
+        assert np.array_equal(a, i) and np.array_equal(b, j), trial
+
+
+def test_threads_give_the_same_result(monkeypatch):
+    """Work split across threads (a study's steps, the full vote's chunks, Embree batches) gives
+    bit for bit the result of one thread: a 3-sun study of a small city, both ways."""
+    import datetime as dt
+
+    from robust_skeleton import study_times, sun_direction, sun_study
+
+    from .scenes import city_block
+
+    V, F = city_block(5, 5)
+    times, hours = study_times(dt.date(2027, 3, 21), dt.time(9), dt.time(15), 180, 0.0)
+    suns = [Sun(tuple(sun_direction(t, 51.5, -0.13))) for t in times]
+    out = []
+    for k in ("1", "2"):
+        monkeypatch.setenv("EXACT_SHADOWS_THREADS", k)
+        st = sun_study(Scene.from_polygons(V, F), suns, hours)
+        out.append((st.vertices, st.face_offsets, st.corner_verts, st.lit, st.source_face))
+    for x, y in zip(*out, strict=True):
+        assert np.array_equal(x, y)
+
+
+def test_parallel_map_keeps_order_and_stops_on_error(monkeypatch):
+    """_util.parallel_map returns the parts' results in order (also for nested calls, which run
+    serially) and re-raises a part's error, such as a cancel, with the parts not yet started
+    left unstarted."""
+    import threading
+    import time
+
+    from robust_skeleton import _util as U
+
+    monkeypatch.setenv("EXACT_SHADOWS_THREADS", "2")
+    assert U.parallel_map(lambda i: U.parallel_map(lambda j: 10 * i + j, range(3)), range(4)) == \
+        [[0, 1, 2], [10, 11, 12], [20, 21, 22], [30, 31, 32]]
+    started = []
+    lock = threading.Lock()
+
+    def part(i):
+        with lock:
+            started.append(i)
+        if i == 0:
+            raise ValueError("part 0")
+        time.sleep(0.05)
+        return i
+
+    with pytest.raises(ValueError, match="part 0"):
+        U.parallel_map(part, range(40))
+    time.sleep(0.2)
+    assert len(started) < 40
