@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import itertools
 import os
+import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
@@ -156,11 +158,18 @@ def parallel_map(fn, parts) -> list:
     """``[fn(p) for p in parts]``, the parts run side by side on a shared pool of
     :func:`n_threads` threads (in order, serially, with one thread, one part, or when called
     from a part itself). Each part must be independent: the results are the same either way."""
+    return list(parallel_imap(fn, parts))
+
+
+def parallel_imap(fn, parts):
+    """:func:`parallel_map` as a generator over an iterable of parts, drawing only a few parts
+    ahead of the results it has handed out (a stream of large chunks stays a stream)."""
     global _pool
-    parts = list(parts)
     k = n_threads()
-    if k <= 1 or len(parts) <= 1 or getattr(_in_pool, "on", False):
-        return [fn(p) for p in parts]
+    if k <= 1 or getattr(_in_pool, "on", False):
+        for p in parts:
+            yield fn(p)
+        return
     if _pool is None or _pool._max_workers != k:
         _pool = ThreadPoolExecutor(k, thread_name_prefix="exact-shadows")
 
@@ -168,13 +177,23 @@ def parallel_map(fn, parts) -> list:
         _in_pool.on = True
         return fn(p)
 
-    futures = [_pool.submit(run, p) for p in parts]
+    it = iter(parts)
+    head = list(itertools.islice(it, 2))
+    if len(head) < 2:  # one part runs here, free to split its own work
+        for p in head:
+            yield fn(p)
+        return
+    window = []
     try:
-        return [f.result() for f in futures]
-    except BaseException:
-        for f in futures:  # an error or a cancel: the parts not yet started do not start
+        for p in itertools.chain(head, it):
+            window.append(_pool.submit(run, p))
+            if len(window) > k:
+                yield window.pop(0).result()
+        while window:
+            yield window.pop(0).result()
+    finally:
+        for f in window:  # an error or a cancel: the parts not yet started do not start
             f.cancel()
-        raise
 
 
 def even_slices(n: int, k: int, min_size: int) -> list[slice]:
@@ -191,3 +210,22 @@ def thread_chunks(weights: np.ndarray, max_total: int, min_part: int) -> list[sl
     total = int(np.sum(weights))
     k = max(1, min(n_threads(), total // max(min_part, 1)))
     return list(G.weight_chunks(weights, min(max_total, -(-total // k) if total else max_total)))
+
+
+def _one_malloc_arena() -> None:
+    """In a plain Python process on glibc (not inside Blender, and not when MALLOC_ARENA_MAX is
+    set): every thread shares malloc's one arena. Threads (ours, Embree's) otherwise get arenas
+    of their own, which keep the large blocks numpy frees: the forest benchmark peaks at about
+    1.67 GB this way, 1.97 GB without, at the same speed. Called once, at import, before any
+    thread starts (glibc fixes its arena limit when a second thread first allocates)."""
+    if os.environ.get("MALLOC_ARENA_MAX") or not sys.platform.startswith("linux") or "bpy" in sys.modules:
+        return
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6").mallopt(-8, 1)  # M_ARENA_MAX (malloc.h)
+    except (OSError, AttributeError):
+        pass
+
+
+_one_malloc_arena()

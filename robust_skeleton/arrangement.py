@@ -56,8 +56,10 @@ def _point_in_polygon(scene: Scene, face: np.ndarray, xy: np.ndarray, c2d: np.nd
     """Even-odd inside test and distance to the boundary of points in their faces' polygons."""
     inside = np.zeros(len(face), bool)
     dmin = np.zeros(len(face))
-    for sl in G.weight_chunks(scene.face_sizes[face]):
-        inside[sl], dmin[sl] = _point_in_polygon_chunk(scene, face[sl], xy[sl], c2d)
+    chunks = list(G.weight_chunks(scene.face_sizes[face]))
+    for sl, (i, d) in zip(chunks, U.parallel_map(
+            lambda sl: _point_in_polygon_chunk(scene, face[sl], xy[sl], c2d), chunks), strict=True):
+        inside[sl], dmin[sl] = i, d
     return inside, dmin
 
 
@@ -116,8 +118,10 @@ def _merge_close(face: np.ndarray, xy: np.ndarray, g: float) -> np.ndarray:
 def _along_boundary(scene: Scene, face, A, B, c2d, eps):
     """Sub-edges AB that run along one edge of their face (both ends within eps of it)."""
     out = np.zeros(len(face), bool)
-    for sl in G.weight_chunks(scene.face_sizes[face]):
-        out[sl] = _along_boundary_chunk(scene, face[sl], A[sl], B[sl], c2d, eps)
+    chunks = list(G.weight_chunks(scene.face_sizes[face]))
+    for sl, r in zip(chunks, U.parallel_map(
+            lambda sl: _along_boundary_chunk(scene, face[sl], A[sl], B[sl], c2d, eps), chunks), strict=True):
+        out[sl] = r
     return out
 
 
@@ -248,7 +252,9 @@ class Arrangement:
         item_pid1 = np.concatenate([end_pid_b, nc + np.arange(nc)])
         n_pts = n_pts0 + nb
         rec_item, rec_t, rec_pid = [], [], []
-        for A, B in G.pairs_in_groups_chunked(key, s, max_pairs=1_000_000):
+
+        def pair_records(AB):
+            A, B = AB
             keep = ~(is_b[A] & is_b[B])
             A, B = A[keep], B[keep]
             P0, P1 = it_p0[A], it_p1[A]
@@ -268,15 +274,9 @@ class Arrangement:
                 & (t > tolA) & (t < 1 - tolA) & (u > tolB) & (u < 1 - tolB)
             )
             ip = np.flatnonzero(proper)
-            X = P0[ip] + rA[ip] * t[ip, None]
-            xp = n_pts + np.arange(len(ip))
-            n_pts += len(ip)
-            pt_face.append(it_face[A[ip]])
-            pt_xy.append(X)
-            rec_item += [A[ip], B[ip]]
-            rec_t += [t[ip], u[ip]]
-            rec_pid += [xp, xp]
+            cross = (A[ip], B[ip], t[ip], u[ip], P0[ip] + rA[ip] * t[ip, None])
             # end points within eps of the other segment (T-junctions, overlaps, touching ends)
+            ends = []
             for (S0, rS, lS, items_S), (T_pid, T_pts) in (
                 ((P0, rA, lA, A), (item_pid0[B], Q0)),
                 ((P0, rA, lA, A), (item_pid1[B], Q1)),
@@ -289,9 +289,23 @@ class Arrangement:
                 d = U.norm(S0 + rS * ttc[:, None] - T_pts)
                 tol = eps / np.maximum(lS, 1e-300)
                 ok = (d <= eps) & (tt >= -tol) & (tt <= 1 + tol)
-                rec_item.append(items_S[ok])
-                rec_t.append(ttc[ok])
-                rec_pid.append(T_pid[ok])
+                ends.append((items_S[ok], ttc[ok], T_pid[ok]))
+            return cross, ends
+
+        # chunks of candidate pairs side by side; the crossings' point ids in chunk order
+        for (cA, cB, ct, cu, X), ends in U.parallel_imap(
+                pair_records, G.pairs_in_groups_chunked(key, s, max_pairs=1_000_000)):
+            xp = n_pts + np.arange(len(cA))
+            n_pts += len(cA)
+            pt_face.append(it_face[cA])
+            pt_xy.append(X)
+            rec_item += [cA, cB]
+            rec_t += [ct, cu]
+            rec_pid += [xp, xp]
+            for items, tt, pid in ends:
+                rec_item.append(items)
+                rec_t.append(tt)
+                rec_pid.append(pid)
         del s, key
         # own end points of constraints
         ci = nb + np.arange(nc)
@@ -405,8 +419,8 @@ class Arrangement:
         their face; boundary items are the corners of ``faces`` in order (k corners each)."""
         fpos = np.searchsorted(faces, face)
         start = np.cumsum(k) - k
-        out = [self._on_boundary_chunk(k, start, pid[sl], fpos[sl], xy[sl], a, b)
-               for sl in G.weight_chunks(k[fpos])]
+        out = U.parallel_map(lambda sl: self._on_boundary_chunk(k, start, pid[sl], fpos[sl], xy[sl], a, b),
+                             G.weight_chunks(k[fpos]))
         if not out:
             return np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64)
         return tuple(np.concatenate(c) for c in zip(*out, strict=True))
