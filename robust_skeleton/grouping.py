@@ -213,20 +213,24 @@ def pairs_in_groups_keyed(keys: np.ndarray, items: np.ndarray, max_pairs: int = 
     size = np.diff(np.r_[start, len(k)])
     gend = np.repeat(start + size, size)
     pos = np.arange(len(k))
-    cnt = gend - pos - 1
-    csum = np.cumsum(cnt)
-    total = int(csum[-1]) if csum.size else 0
-    cuts = np.searchsorted(csum, np.arange(max_pairs, total, max_pairs), side="left")
-    bounds = np.r_[0, cuts + 1, len(k)]
-    for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
-        if hi <= lo:
-            continue
-        c = cnt[lo:hi]
-        a = np.repeat(pos[lo:hi], c)
-        b = a + 1 + ragged_arange(c)
+    for a, b in range_pairs(pos + 1, gend - pos - 1, max_pairs):
         i, j = it[a], it[b]
         keep = i != j
         yield i[keep], j[keep], k[a[keep]]
+
+
+def range_pairs(first: np.ndarray, count: np.ndarray, max_pairs: int = 4_000_000):
+    """Pairs (p, q) for every entry p and each q in first[p] .. first[p] + count[p] - 1, in
+    chunks of about ``max_pairs`` pairs (whole entries per chunk)."""
+    csum = np.cumsum(count)
+    total = int(csum[-1]) if csum.size else 0
+    cuts = np.searchsorted(csum, np.arange(max_pairs, total, max_pairs), side="left")
+    bounds = np.r_[0, cuts + 1, len(count)]
+    for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
+        if hi <= lo:
+            continue
+        c = count[lo:hi]
+        yield np.repeat(np.arange(lo, hi), c), np.repeat(first[lo:hi], c) + ragged_arange(c)
 
 
 def unique_pairs(i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

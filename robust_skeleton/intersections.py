@@ -78,17 +78,7 @@ def _x_overlaps_in_cells(key: np.ndarray, item: np.ndarray, lo: np.ndarray, hi: 
     gstart = np.searchsorted(g, g, side="left")
     here = gstart + np.bincount(g, weights=before, minlength=len(cells)).astype(np.int64)[g]
     qlo = np.where(before, np.maximum(pos + 1, here), pos + 1)
-    cnt = np.maximum(end - qlo, 0)
-    csum = np.cumsum(cnt)
-    total = int(csum[-1]) if csum.size else 0
-    cuts = np.searchsorted(csum, np.arange(max_pairs, total, max_pairs), side="left")
-    bounds = np.r_[0, cuts + 1, len(comp)]
-    for s, e in zip(bounds[:-1], bounds[1:], strict=True):
-        if e <= s:
-            continue
-        c = cnt[s:e]
-        pa = np.repeat(pos[s:e], c)
-        pb = np.repeat(qlo[s:e], c) + G.ragged_arange(c)
+    for pa, pb in G.range_pairs(qlo, np.maximum(end - qlo, 0), max_pairs):
         yield it[pa], it[pb], cells[g[pa]]
 
 
