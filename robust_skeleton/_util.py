@@ -142,6 +142,7 @@ def cells_of(il: np.ndarray, ih: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 _pool: ThreadPoolExecutor | None = None
+_pool_size = 0
 _in_pool = threading.local()
 
 
@@ -164,14 +165,16 @@ def parallel_map(fn, parts) -> list:
 def parallel_imap(fn, parts):
     """:func:`parallel_map` as a generator over an iterable of parts, drawing only a few parts
     ahead of the results it has handed out (a stream of large chunks stays a stream)."""
-    global _pool
+    global _pool, _pool_size
     k = n_threads()
     if k <= 1 or getattr(_in_pool, "on", False):
         for p in parts:
             yield fn(p)
         return
-    if _pool is None or _pool._max_workers != k:
-        _pool = ThreadPoolExecutor(k, thread_name_prefix="exact-shadows")
+    if _pool is None or _pool_size != k:  # first use, or another thread count asked for
+        if _pool is not None:
+            _pool.shutdown(wait=False)
+        _pool, _pool_size = ThreadPoolExecutor(k, thread_name_prefix="exact-shadows"), k
 
     def run(p):
         _in_pool.on = True
