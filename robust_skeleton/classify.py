@@ -319,18 +319,12 @@ def classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr,
     # the full vote, in chunks of regions (its memory grows with the rays of a chunk; every
     # region's vote is its own)
     sub = np.flatnonzero(todo)
-    size = np.diff(regions.offsets)[sub]
-    chunks = [sl for big in U.even_slices(len(sub), U.n_threads(), 2_000)
-              for sl in _offset(G.weight_chunks(size[big], 200_000), big.start)]
+    chunks = U.thread_chunks(np.diff(regions.offsets)[sub], 200_000, 8_000)
     votes = U.parallel_map(
         lambda sl: classify_regions(scene, light, eps, tracer, _subset(regions, sub[sl]), verts, arr), chunks)
     for sl, v in zip(chunks, votes, strict=True):
         lit[sub[sl]] = v
     return lit, n_fast, n_cell
-
-
-def _offset(slices, start: int) -> list[slice]:
-    return [slice(s.start + start, s.stop + start) for s in slices]
 
 
 def cells(scene, light, eps: float, regions: Regions, a: np.ndarray, b: np.ndarray,
