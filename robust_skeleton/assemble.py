@@ -65,9 +65,12 @@ def assemble(scene: Scene, light, regions: Regions, lit_r, verts: Vertices, sk, 
         fi = cf[ii]
         xy = verts.inner_xy[vids[ii] - n0 - ns]
         k = scene.face_sizes[fi]
-        rep = np.repeat(np.arange(len(ii)), k)
         cc = scene.face_offsets[fi].repeat(k) + G.ragged_arange(k)
-        w = mean_value_weights(scene, rep, cc, xy, len(ii))
+        # each point's weights are its own: chunks of points side by side
+        scene.corner_2d(), scene.corner_next  # noqa: B018 (built here, not in the threads)
+        chunks = U.thread_chunks(k, 2_000_000, 200_000)
+        w = np.concatenate([np.zeros(0)] + U.parallel_map(
+            lambda sl: mean_value_weights(scene, fi[sl], xy[sl]), chunks))
         dst = woff[ii].repeat(k) + G.ragged_arange(k)
         wc[dst] = cc
         ww[dst] = w
@@ -123,21 +126,27 @@ def boundary_edges(offs: np.ndarray, cv: np.ndarray, n_verts: int, lit: np.ndarr
     ks = key[o2]
     ls = litc[o2]
     grp = np.r_[True, ks[1:] != ks[:-1]]
-    gid = np.cumsum(grp) - 1
-    ng = int(gid[-1]) + 1 if gid.size else 0
-    anyl = np.zeros((ng,) + lit.shape[1:], bool)
-    anys = np.zeros((ng,) + lit.shape[1:], bool)
-    np.logical_or.at(anyl, gid, ls)
-    np.logical_or.at(anys, gid, ~ls)
-    mixed = (anyl & anys).reshape(ng, -1).any(axis=1)
+    if not ks.size:
+        return np.zeros((0, 2), np.int64)
+    # the copies of an edge are consecutive: lit in one and shadowed in another, at some step
+    starts = np.flatnonzero(grp)
+    anyl = np.logical_or.reduceat(ls, starts, axis=0)
+    alll = np.logical_and.reduceat(ls, starts, axis=0)
+    mixed = (anyl & ~alll).reshape(len(starts), -1).any(axis=1)
     ku = ks[grp][mixed]
     return np.stack([ku // (n_verts + 1), ku % (n_verts + 1)], axis=1)
 
 
-def mean_value_weights(scene, rep, cc, xy, m):
-    """Mean value coordinates of 2-D points inside their faces (exact for linear functions)."""
+def mean_value_weights(scene, face: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """Mean value coordinates of 2-D points ``xy`` inside their faces (exact for linear
+    functions): the weights of each point's face corners, in corner order, point after point."""
+    k = scene.face_sizes[face]
+    m = len(face)
+    rep = np.repeat(np.arange(m), k)
+    cc = scene.face_offsets[face].repeat(k) + G.ragged_arange(k)
     c2d = scene.corner_2d()
-    d = c2d[cc] - xy[rep]
+    cxy = c2d[cc]
+    d = cxy - xy[rep]
     r = U.norm(d)
     nx = scene.corner_next[cc]
     dn = c2d[nx] - xy[rep]
@@ -160,7 +169,7 @@ def mean_value_weights(scene, rep, cc, xy, m):
     s = np.bincount(rep, weights=w, minlength=m)
     w = w / np.where(np.abs(s[rep]) > 0, s[rep], 1.0)
     # a point on an edge takes the linear weights of its two corners, one on a corner that corner
-    near = r <= 1e-14 * (1 + np.abs(c2d[cc]).max(1))
+    near = r <= 1e-14 * (1 + np.maximum(np.abs(cxy[:, 0]), np.abs(cxy[:, 1])))
     on_edge &= ~near & ~near[nxt]
     if on_edge.any():
         g = np.zeros(m, bool)

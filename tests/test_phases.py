@@ -535,3 +535,27 @@ def test_parallel_map_keeps_order_and_stops_on_error(monkeypatch):
         U.parallel_map(part, range(40))
     time.sleep(0.2)
     assert len(started) < 40
+
+
+@pytest.mark.parametrize("steps", [0, 1, 5])
+def test_boundary_edges_are_the_edges_whose_faces_differ(steps):
+    """boundary_edges against a dictionary of every edge's faces: an edge is a boundary where
+    two of its faces differ in a flag (one flag per face, or a row of flags per face)."""
+    from robust_skeleton.assemble import boundary_edges
+
+    rng = np.random.default_rng(7 + steps)
+    n_verts = 40
+    sizes = rng.integers(3, 7, 300)
+    offs = np.r_[0, np.cumsum(sizes)]
+    cv = np.concatenate([rng.choice(n_verts, k, replace=False) for k in sizes])
+    lit = rng.random((300, steps) if steps else 300) < 0.5
+    faces = {}
+    for f in range(300):
+        ring = cv[offs[f]:offs[f + 1]]
+        for a, b in zip(ring, np.roll(ring, -1), strict=True):
+            faces.setdefault((min(a, b), max(a, b)), []).append(f)
+    want = sorted(e for e, fs in faces.items()
+                  if any(not np.array_equal(lit[fs[0]], lit[g]) for g in fs[1:]))
+    got = boundary_edges(offs, cv, n_verts, lit)
+    assert sorted(map(tuple, got.tolist())) == want
+    assert len(want) > 10
