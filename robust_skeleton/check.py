@@ -16,9 +16,10 @@ from .tolerances import Tolerances
 
 
 def vote(scene, lights, eps, tracer, regions: Regions, verts, arr) -> np.ndarray:
-    """The full vote of :func:`classify_regions` under each light: (n regions, n lights)."""
-    return np.stack([classify_regions(scene, light, eps, tracer, regions, verts, arr)
-                     for light in lights], axis=1).reshape(len(regions.face), len(lights))
+    """The full vote of :func:`classify_regions` under each light: (n regions, n lights); the
+    lights' votes run side by side."""
+    cols = U.parallel_map(lambda lt: classify_regions(scene, lt, eps, tracer, regions, verts, arr), lights)
+    return np.stack(cols, axis=1).reshape(len(regions.face), len(lights))
 
 
 def restore_missing(scene, lights, eps, tracer, regions: Regions, lit_r, verts, arr):

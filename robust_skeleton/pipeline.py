@@ -290,12 +290,20 @@ def _near_segments(face, xy, sf, q0, q1, tol) -> np.ndarray:
     kp = G.pack_keys(face[pi], c[:, 0], c[:, 1], bounds=bounds)
     first = np.searchsorted(ks, kp, side="left")
     cnt = np.searchsorted(ks, kp, side="right") - first
+    # a point outside a segment's box grown by tol, on one axis, is farther than tol from it:
+    # those pairs go before the distances (the margin keeps rounding out of the test)
+    pad = tol * (1 + 1e-6) + 1e-13 * max(np.abs(xy).max(), np.abs(q0).max(), np.abs(q1).max())
+    qlo, qhi = np.minimum(q0, q1), np.maximum(q0, q1)
     for sl in G.weight_chunks(cnt):
         k = cnt[sl]
-        e = np.repeat(np.arange(sl.start, sl.stop), k)
-        j = s[first[e] + G.ragged_arange(k)]
-        d, _ = G.point_segment_distance(xy[pi[e]], q0[j], q1[j])
-        near[pi[e[d <= tol]]] = True
+        p = pi[np.repeat(np.arange(sl.start, sl.stop), k)]
+        j = s[first[sl].repeat(k) + G.ragged_arange(k)]
+        for ax in (0, 1):
+            x = xy[p, ax]
+            ok = (x >= qlo[j, ax] - pad) & (x <= qhi[j, ax] + pad)
+            p, j = p[ok], j[ok]
+        d, _ = G.point_segment_distance(xy[p], q0[j], q1[j])
+        near[p[d <= tol]] = True
     return near
 
 
