@@ -253,10 +253,22 @@ class Arrangement:
         n_pts = n_pts0 + nb
         rec_item, rec_t, rec_pid = [], [], []
 
+        # the items' boxes, grown by eps and a rounding margin: two items whose boxes do not
+        # meet neither cross nor hold an end within eps of each other
+        pad = eps * (1 + 1e-6) + 1e-13 * float(np.abs(it_p0).max(initial=0) + np.abs(it_p1).max(initial=0))
+        box = [(np.minimum(it_p0[:, ax], it_p1[:, ax]) - pad, np.maximum(it_p0[:, ax], it_p1[:, ax]))
+               for ax in (0, 1)]
+
         def pair_records(AB):
-            A, B = AB
+            # the pairs of a chunk of cells, each once (a pair met in several cells of one chunk)
+            i, j = AB
+            A, B = np.minimum(i, j), np.maximum(i, j)
             keep = ~(is_b[A] & is_b[B])
             A, B = A[keep], B[keep]
+            for lo_, hi_ in box:
+                keep = (lo_[A] <= hi_[B]) & (lo_[B] <= hi_[A])
+                A, B = A[keep], B[keep]
+            A, B = G.unique_pairs(A, B)
             P0, P1 = it_p0[A], it_p1[A]
             Q0, Q1 = it_p0[B], it_p1[B]
             rA, rB = P1 - P0, Q1 - Q0
@@ -294,7 +306,7 @@ class Arrangement:
 
         # chunks of candidate pairs side by side; the crossings' point ids in chunk order
         for (cA, cB, ct, cu, X), ends in U.parallel_imap(
-                pair_records, G.pairs_in_groups_chunked(key, s, max_pairs=1_000_000)):
+                pair_records, ((i, j) for i, j, _ in G.pairs_in_groups_keyed(key, s, max_pairs=1_000_000))):
             xp = n_pts + np.arange(len(cA))
             n_pts += len(cA)
             pt_face.append(it_face[cA])

@@ -193,14 +193,6 @@ def pairs_in_groups(keys: np.ndarray, items: np.ndarray) -> tuple[np.ndarray, np
     return unique_pairs(i, j)
 
 
-def pairs_in_groups_chunked(keys: np.ndarray, items: np.ndarray, max_pairs: int = 4_000_000):
-    """Like :func:`pairs_in_groups`, yielding the pairs in chunks of about ``max_pairs`` to bound
-    memory. Pairs are deduplicated within a chunk only (a pair met in several groups may come
-    again in another chunk)."""
-    for i, j, _ in pairs_in_groups_keyed(keys, items, max_pairs):
-        yield unique_pairs(np.minimum(i, j), np.maximum(i, j))
-
-
 def pairs_in_groups_keyed(keys: np.ndarray, items: np.ndarray, max_pairs: int = 4_000_000):
     """Every pair (i, j), i != j, of items sharing a key, with that key, in chunks of about
     ``max_pairs``: once per group that holds both (an item is listed once per key), not
