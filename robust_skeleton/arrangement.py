@@ -84,6 +84,25 @@ def _point_in_polygon_chunk(scene: Scene, face: np.ndarray, xy: np.ndarray, c2d:
     return inside, dmin
 
 
+def _clip_to_boxes(p0: np.ndarray, p1: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """The part of each 2-D segment p0 p1 inside its box [lo, hi] (Liang-Barsky): (start, end,
+    whether any part is inside)."""
+    d = p1 - p0
+    t0 = np.zeros(len(p0))
+    t1 = np.ones(len(p0))
+    alive = np.ones(len(p0), bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for ax in (0, 1):
+            a = (lo[:, ax] - p0[:, ax]) / d[:, ax]
+            b = (hi[:, ax] - p0[:, ax]) / d[:, ax]
+            flat = d[:, ax] == 0
+            alive &= ~flat | ((p0[:, ax] >= lo[:, ax]) & (p0[:, ax] <= hi[:, ax]))
+            t0 = np.where(flat, t0, np.maximum(t0, np.minimum(a, b)))
+            t1 = np.where(flat, t1, np.minimum(t1, np.maximum(a, b)))
+    alive &= t0 <= t1
+    return p0 + d * t0[:, None], p0 + d * t1[:, None], alive
+
+
 def _merge_close(face: np.ndarray, xy: np.ndarray, g: float) -> np.ndarray:
     """Labels that merge points of one face closer than g/2 on both axes (four offset grids,
     so that no cell border separates two such points; chains merge transitively)."""
@@ -151,6 +170,19 @@ class Arrangement:
         self.eps = float(eps)
         self.c2d = scene.corner_2d()
 
+    def clip_boxes(self, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(n_faces, 2) low and high corners of the boxes of the given faces (in their frames),
+        grown by ``Tolerances.clip_margin``; empty (inf, -inf) for the other faces."""
+        sc = self.scene
+        k = sc.face_sizes[faces]
+        c = sc.face_offsets[faces].repeat(k) + G.ragged_arange(k)
+        lo = np.full((sc.n_faces, 2), np.inf)
+        hi = np.full((sc.n_faces, 2), -np.inf)
+        np.minimum.at(lo, sc.corner_face[c], self.c2d[c])
+        np.maximum.at(hi, sc.corner_face[c], self.c2d[c])
+        m = Tolerances(self.eps).clip_margin
+        return lo - m, hi + m
+
     # -------------------------------------------------------------- graph
     def build_graph(self, seg_face, q0, q1, edge_splits=None, sources: bool = False):
         """Sub-edges of face boundaries and constraint segments (2-D, in face frames): (graph,
@@ -175,7 +207,13 @@ class Arrangement:
         # (T-junctions and crossings within eps are snapped), and two ends of segments that meet
         # at a node, left a fraction of eps apart, would leave a sliver edge that breaks the
         # planar embedding (a piece of a re-split n-gon then keeps no boundary at all)
-        lab = _merge_close(pt_face[rest], pt_xy[rest], Tolerances(eps).merge_points)
+        # (points beyond their face's clip box are outside it and stay apart: they join nothing)
+        lo, hi = self.clip_boxes(faces)
+        pf, pxy = pt_face[rest], pt_xy[rest]
+        near = np.flatnonzero(np.all((pxy >= lo[pf]) & (pxy <= hi[pf]), axis=1))
+        lab = np.arange(len(rest))
+        lab[near] = near[_merge_close(pf[near], pxy[near], Tolerances(eps).merge_points)]
+        del pf, pxy, near
         _, first, inv = np.unique(lab, return_index=True, return_inverse=True)
         n0 = len(sc.vertices)
         pid_final[rest] = n0 + len(split_t) + inv.ravel()
@@ -222,20 +260,23 @@ class Arrangement:
         it_p0 = np.concatenate([c2d[bc], q0])
         it_p1 = np.concatenate([c2d[sc.corner_next[bc]], q1])
         is_b = np.r_[np.ones(nb, bool), np.zeros(nc, bool)]
-        # ---- broad phase: per-face grid
+        # ---- broad phase: a grid per face over its box grown by a margin (:meth:`clip_boxes`).
+        # A constraint may run far past its face (a receiver seen at a grazing angle stretches
+        # the shadows on it, and the split clips them): the grid sees its part in the box only,
+        # the pair tests the whole item. Nothing beyond the margin joins a sub-edge.
         nitems = np.bincount(it_face, minlength=sc.n_faces)
-        lo = np.full((sc.n_faces, 2), np.inf)
-        hi = np.full((sc.n_faces, 2), -np.inf)
-        np.minimum.at(lo, it_face, np.minimum(it_p0, it_p1))
-        np.maximum.at(hi, it_face, np.maximum(it_p0, it_p1))
+        lo, hi = self.clip_boxes(faces)
+        g0, g1, alive = _clip_to_boxes(it_p0, it_p1, lo[it_face], hi[it_face])
         ext = np.max(hi - lo, axis=1)
         ngrid = np.clip(np.ceil(np.sqrt(nitems / 2.0)), 1, 256)
         h = np.where(np.isfinite(ext), np.maximum(ext / ngrid, eps), 1.0)
+        live = np.flatnonzero(alive)
         s, ix, iy = U.segment_cells_2d(
-            it_p0, it_p1, lo[it_face] - eps, h[it_face], np.full(len(it_face), eps)
+            g0[live], g1[live], lo[it_face[live]] - eps, h[it_face[live]], np.full(len(live), eps)
         )
+        s = live[s]
         key = G.pack_keys(it_face[s], ix, iy, bounds=(sc.n_faces, 1 << 20, 1 << 20))
-        del ix, iy, lo, hi
+        del ix, iy, lo, hi, g0, g1, live
         # ---- points: constraint end points, face corners, crossings
         n_pts0 = 2 * nc
         pt_face = [seg_face, seg_face]
@@ -304,9 +345,23 @@ class Arrangement:
                 ends.append((items_S[ok], ttc[ok], T_pid[ok]))
             return cross, ends
 
-        # chunks of candidate pairs side by side; the crossings' point ids in chunk order
-        for (cA, cB, ct, cu, X), ends in U.parallel_imap(
+        # chunks of candidate pairs side by side (a pair met in cells of two chunks comes
+        # twice); the crossings are numbered in the order of their pairs, each pair once, so
+        # that the point ids depend neither on the grid nor on the chunks
+        crossings = []
+        for cross, ends in U.parallel_imap(
                 pair_records, ((i, j) for i, j, _ in G.pairs_in_groups_keyed(key, s, max_pairs=1_000_000))):
+            crossings.append(cross)
+            for items, tt, pid in ends:
+                rec_item.append(items)
+                rec_t.append(tt)
+                rec_pid.append(pid)
+        del s, key
+        if crossings:
+            cA, cB, ct, cu, X = (np.concatenate(c) for c in zip(*crossings, strict=True))
+            del crossings
+            _, one = np.unique(cA * np.int64(nb + nc) + cB, return_index=True)
+            cA, cB, ct, cu, X = cA[one], cB[one], ct[one], cu[one], X[one]
             xp = n_pts + np.arange(len(cA))
             n_pts += len(cA)
             pt_face.append(it_face[cA])
@@ -314,11 +369,6 @@ class Arrangement:
             rec_item += [cA, cB]
             rec_t += [ct, cu]
             rec_pid += [xp, xp]
-            for items, tt, pid in ends:
-                rec_item.append(items)
-                rec_t.append(tt)
-                rec_pid.append(pid)
-        del s, key
         # own end points of constraints
         ci = nb + np.arange(nc)
         rec_item += [ci, ci]

@@ -65,6 +65,12 @@ class Tolerances:
         return 0.5 * self.eps
 
     @property
+    def clip_margin(self) -> float:
+        """The split sees constraints within this of their face's box only: what lies farther
+        is outside the face, farther than merging points reaches."""
+        return 16.0 * self.merge_points
+
+    @property
     def merge_points(self) -> float:
         """Arrangement points closer than this become one: eps on each of two nearby segments."""
         return 2.0 * self.eps

@@ -559,3 +559,45 @@ def test_boundary_edges_are_the_edges_whose_faces_differ(steps):
     got = boundary_edges(offs, cv, n_verts, lit)
     assert sorted(map(tuple, got.tolist())) == want
     assert len(want) > 10
+
+
+@pytest.mark.parametrize("reach", [3.5, 1e3, 1e5])
+def test_constraints_far_past_their_face_split_it_as_their_parts_near_it(reach):
+    """A shadow on a receiver seen at a grazing angle runs far past its face (the split clips
+    it): the split's grid sees only the part near the face. Lines extended ``reach`` times
+    their length past both ends must split two faces (an L-shaped concave one and a square
+    beside it) into the same sub-edges as the lines extended 3 times their length (out of
+    the faces' boxes: every line crosses its face from side to side)."""
+    from robust_skeleton.arrangement import Arrangement, pt_xy_of
+
+    V = np.array([[0, 0, 0], [2, 0, 0], [2, 1, 0], [1, 1, 0], [1, 2, 0], [0, 2, 0],
+                  [3, 0, 0], [3, 1, 0]], float)
+    sc = Scene.from_polygons(V, [[0, 1, 2, 3, 4, 5], [1, 6, 7, 2]])
+    eps = 1e-4
+    arr = Arrangement(sc, eps)
+    o, ax, ay = sc.face_frame
+
+    def to2d(f, P):
+        d = np.asarray(P, float) - o[f]
+        return np.array([d @ ax[f], d @ ay[f]])
+
+    lines = [(0, (0.1, 0.3), (1.9, 0.6)), (0, (0.2, 1.8), (0.7, 0.1)), (0, (0.05, 0.9), (1.5, 0.95)),
+             (0, (0.3, 1.9), (0.9, 1.2)), (1, (2.2, 0.1), (2.9, 0.9)), (1, (2.1, 0.8), (2.8, 0.2))]
+
+    def edges(k):
+        sf, q0, q1 = [], [], []
+        for f, a, b in lines:
+            a, b = to2d(f, (*a, 0)), to2d(f, (*b, 0))
+            d = b - a
+            sf.append(f)
+            q0.append(a - k * d)
+            q1.append(b + k * d)
+        graph, verts = arr.build_graph(np.array(sf), np.array(q0), np.array(q1))
+        xu = pt_xy_of(verts, sc, graph.face, graph.u, arr.c2d)
+        xv = pt_xy_of(verts, sc, graph.face, graph.v, arr.c2d)
+        ends = np.sort(np.round(np.stack([xu, xv], axis=1), 8).view([("x", float), ("y", float)]), axis=1)
+        return sorted(zip(graph.face.tolist(), graph.constraint.tolist(), ends.tolist(), strict=True))
+
+    want, got = edges(3.0), edges(reach)
+    assert got == want
+    assert sum(c for _, c, _ in want) >= 14  # the lines cross each other inside the faces
