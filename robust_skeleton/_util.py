@@ -45,6 +45,25 @@ def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
+def clip_segments_2d(p0: np.ndarray, p1: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """The part of each 2-D segment p0 p1 inside its box [lo, hi] (one box per segment;
+    Liang-Barsky): (start, end, whether any part is inside)."""
+    d = p1 - p0
+    t0 = np.zeros(len(p0))
+    t1 = np.ones(len(p0))
+    alive = np.ones(len(p0), bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for ax in (0, 1):
+            a = (lo[:, ax] - p0[:, ax]) / d[:, ax]
+            b = (hi[:, ax] - p0[:, ax]) / d[:, ax]
+            flat = d[:, ax] == 0
+            alive &= ~flat | ((p0[:, ax] >= lo[:, ax]) & (p0[:, ax] <= hi[:, ax]))
+            t0 = np.where(flat, t0, np.maximum(t0, np.minimum(a, b)))
+            t1 = np.where(flat, t1, np.minimum(t1, np.maximum(a, b)))
+    alive &= (t0 <= t1) & np.all(lo <= hi, axis=1)  # an empty box (lo > hi) holds nothing
+    return p0 + d * t0[:, None], p0 + d * t1[:, None], alive
+
+
 def segment_cells_2d(
     p0: np.ndarray, p1: np.ndarray, origin: np.ndarray, h: np.ndarray, pad: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -84,25 +84,6 @@ def _point_in_polygon_chunk(scene: Scene, face: np.ndarray, xy: np.ndarray, c2d:
     return inside, dmin
 
 
-def _clip_to_boxes(p0: np.ndarray, p1: np.ndarray, lo: np.ndarray, hi: np.ndarray):
-    """The part of each 2-D segment p0 p1 inside its box [lo, hi] (Liang-Barsky): (start, end,
-    whether any part is inside)."""
-    d = p1 - p0
-    t0 = np.zeros(len(p0))
-    t1 = np.ones(len(p0))
-    alive = np.ones(len(p0), bool)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for ax in (0, 1):
-            a = (lo[:, ax] - p0[:, ax]) / d[:, ax]
-            b = (hi[:, ax] - p0[:, ax]) / d[:, ax]
-            flat = d[:, ax] == 0
-            alive &= ~flat | ((p0[:, ax] >= lo[:, ax]) & (p0[:, ax] <= hi[:, ax]))
-            t0 = np.where(flat, t0, np.maximum(t0, np.minimum(a, b)))
-            t1 = np.where(flat, t1, np.minimum(t1, np.maximum(a, b)))
-    alive &= t0 <= t1
-    return p0 + d * t0[:, None], p0 + d * t1[:, None], alive
-
-
 def _merge_close(face: np.ndarray, xy: np.ndarray, g: float) -> np.ndarray:
     """Labels that merge points of one face closer than g/2 on both axes (four offset grids,
     so that no cell border separates two such points; chains merge transitively)."""
@@ -266,7 +247,7 @@ class Arrangement:
         # the pair tests the whole item. Nothing beyond the margin joins a sub-edge.
         nitems = np.bincount(it_face, minlength=sc.n_faces)
         lo, hi = self.clip_boxes(faces)
-        g0, g1, alive = _clip_to_boxes(it_p0, it_p1, lo[it_face], hi[it_face])
+        g0, g1, alive = U.clip_segments_2d(it_p0, it_p1, lo[it_face], hi[it_face])
         ext = np.max(hi - lo, axis=1)
         ngrid = np.clip(np.ceil(np.sqrt(nitems / 2.0)), 1, 256)
         h = np.where(np.isfinite(ext), np.maximum(ext / ngrid, eps), 1.0)

@@ -270,22 +270,27 @@ def _near_segments(face, xy, sf, q0, q1, tol) -> np.ndarray:
     if not len(sf) or not len(face):
         return near
     nf = int(max(face.max(), sf.max())) + 1
+    # the grid of a face covers its points (grown by 2 tol), and sees the part of each segment
+    # in that box only (a shadow may run far past its face): the part within tol of a point
     lo = np.full((nf, 2), np.inf)
     hi = np.full((nf, 2), -np.inf)
-    np.minimum.at(lo, sf, np.minimum(q0, q1))
-    np.maximum.at(hi, sf, np.maximum(q0, q1))
+    np.minimum.at(lo, face, xy)
+    np.maximum.at(hi, face, xy)
     lo -= 2 * tol
     hi += 2 * tol
-    n_seg = np.bincount(sf, minlength=nf)
+    g0, g1, alive = U.clip_segments_2d(q0, q1, lo[sf], hi[sf])
+    live = np.flatnonzero(alive)
+    n_seg = np.bincount(sf[live], minlength=nf)
     ext = np.where(n_seg > 0, (hi - lo).max(axis=1), 1.0)
     h = np.maximum(ext / np.maximum(np.ceil(np.sqrt(n_seg)), 1), 4 * tol)
-    s, ix, iy = U.segment_cells_2d(q0, q1, lo[sf], h[sf], np.full(len(sf), tol))
+    lo -= tol  # the grid's origin: cells of the clipped parts grown by tol count from 0
+    s, ix, iy = U.segment_cells_2d(g0[live], g1[live], lo[sf[live]], h[sf[live]], np.full(len(live), tol))
+    s = live[s]
     bounds = (nf, int(U.GRID_M), int(U.GRID_M))
     ks = G.pack_keys(sf[s], ix, iy, bounds=bounds)
     o = np.argsort(ks, kind="stable")
     ks, s = ks[o], s[o]
-    inside = np.all((xy >= lo[face]) & (xy <= hi[face]), axis=1)
-    pi = np.flatnonzero(inside)
+    pi = np.arange(len(face))
     c = np.floor((xy[pi] - lo[face[pi]]) / h[face[pi], None]).astype(np.int64)
     kp = G.pack_keys(face[pi], c[:, 0], c[:, 1], bounds=bounds)
     first = np.searchsorted(ks, kp, side="left")

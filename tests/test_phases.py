@@ -601,3 +601,41 @@ def test_constraints_far_past_their_face_split_it_as_their_parts_near_it(reach):
     want, got = edges(3.0), edges(reach)
     assert got == want
     assert sum(c for _, c, _ in want) >= 14  # the lines cross each other inside the faces
+
+
+def test_clip_segments_2d_keeps_the_part_in_the_box():
+    """Liang-Barsky against dense samples of each segment: the clipped part lies on the segment
+    and in its box, and holds every sample inside the box; empty boxes and segments parallel to
+    an axis included."""
+    from robust_skeleton._util import clip_segments_2d
+
+    rng = np.random.default_rng(11)
+    n = 400
+    p0 = rng.uniform(-2, 2, (n, 2))
+    p1 = rng.uniform(-2, 2, (n, 2))
+    p1[:40, 0] = p0[:40, 0]  # vertical
+    p1[40:80, 1] = p0[40:80, 1]  # horizontal
+    lo = rng.uniform(-1, 0, (n, 2))
+    hi = lo + rng.uniform(0, 1.5, (n, 2))
+    hi[80:90] = lo[80:90] - 0.1  # empty boxes: reversed, and a face with no points (inf, -inf)
+    lo[90:100], hi[90:100] = np.inf, -np.inf
+    a, b, alive = clip_segments_2d(p0, p1, lo, hi)
+    t = np.linspace(0, 1, 2001)
+    S = p0[:, None, :] + (p1 - p0)[:, None, :] * t[None, :, None]
+    inb = np.all((S >= lo[:, None, :]) & (S <= hi[:, None, :]), axis=2)
+    assert np.array_equal(alive[inb.any(1)], np.ones(inb.any(1).sum(), bool))
+    assert not alive[80:100].any() and alive.sum() > 60
+    tol = 1e-9
+    for P in (a[alive], b[alive]):
+        assert np.all((P >= lo[alive] - tol) & (P <= hi[alive] + tol))
+        d = p1[alive] - p0[alive]
+        assert np.all(np.abs(np.cross(P - p0[alive], d)) <= tol * (1 + np.abs(d).sum(1)))
+    # the samples inside lie between the clipped ends
+    k = np.flatnonzero(alive)
+    lo_t = np.einsum("ij,ij->i", a[k] - p0[k], p1[k] - p0[k])
+    hi_t = np.einsum("ij,ij->i", b[k] - p0[k], p1[k] - p0[k])
+    L2 = np.einsum("ij,ij->i", p1[k] - p0[k], p1[k] - p0[k])
+    for r, i in enumerate(k):
+        ts = t[inb[i]] * L2[r]
+        if ts.size:
+            assert ts.min() >= lo_t[r] - 1e-9 and ts.max() <= hi_t[r] + 1e-9
