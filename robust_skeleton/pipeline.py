@@ -290,9 +290,8 @@ def _near_segments(face, xy, sf, q0, q1, tol) -> np.ndarray:
     ks = G.pack_keys(sf[s], ix, iy, bounds=bounds)
     o = np.argsort(ks, kind="stable")
     ks, s = ks[o], s[o]
-    pi = np.arange(len(face))
-    c = np.floor((xy[pi] - lo[face[pi]]) / h[face[pi], None]).astype(np.int64)
-    kp = G.pack_keys(face[pi], c[:, 0], c[:, 1], bounds=bounds)
+    c = np.floor((xy - lo[face]) / h[face, None]).astype(np.int64)
+    kp = G.pack_keys(face, c[:, 0], c[:, 1], bounds=bounds)
     first = np.searchsorted(ks, kp, side="left")
     cnt = np.searchsorted(ks, kp, side="right") - first
     # a point outside a segment's box grown by tol, on one axis, is farther than tol from it:
@@ -301,7 +300,7 @@ def _near_segments(face, xy, sf, q0, q1, tol) -> np.ndarray:
     qlo, qhi = np.minimum(q0, q1), np.maximum(q0, q1)
     for sl in G.weight_chunks(cnt):
         k = cnt[sl]
-        p = pi[np.repeat(np.arange(sl.start, sl.stop), k)]
+        p = np.repeat(np.arange(sl.start, sl.stop), k)
         j = s[first[sl].repeat(k) + G.ragged_arange(k)]
         for ax in (0, 1):
             x = xy[p, ax]
