@@ -629,7 +629,8 @@ def test_clip_segments_2d_keeps_the_part_in_the_box():
     for P in (a[alive], b[alive]):
         assert np.all((P >= lo[alive] - tol) & (P <= hi[alive] + tol))
         d = p1[alive] - p0[alive]
-        assert np.all(np.abs(np.cross(P - p0[alive], d)) <= tol * (1 + np.abs(d).sum(1)))
+        w = P - p0[alive]
+        assert np.all(np.abs(w[:, 0] * d[:, 1] - w[:, 1] * d[:, 0]) <= tol * (1 + np.abs(d).sum(1)))
     # the samples inside lie between the clipped ends
     k = np.flatnonzero(alive)
     lo_t = np.einsum("ij,ij->i", a[k] - p0[k], p1[k] - p0[k])
