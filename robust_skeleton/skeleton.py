@@ -258,7 +258,7 @@ def build_skeleton(
     # faces seen edge-on: their boundaries are the light rays through the points where
     # silhouette edges cross their planes (the light + E + E candidates with one of their edges)
     eo = _edge_on_segments(scene, light, eps, iel, sil, ce, ct, c_other, (arc_edge, t0, t1, back_face < 0))
-    mg = _merged_crossings(scene, light, eps, tracer, sil, occ, node_edge, node_t, node_point,
+    mg = _merged_crossings(scene, light, eps, tracer, iel, sil, occ, node_edge, node_t, node_point,
                            (ce, ct, c_other), arc_nodes, back_face < 0)
     # i-edges always block: they are boundaries on both of their faces (seed 6.2.2)
     segs = Segments(
@@ -685,15 +685,17 @@ def _free_offset(light, M, u, occ, delta):
     return M - (occ[:, None] * delta) * m
 
 
-def _merged_crossings(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, node_t,
-                      node_point, crossings, arc_nodes, arc_lit) -> Segments:
+def _merged_crossings(scene: Scene, light, eps: float, tracer: Tracer, iel: IElements, sil, occ,
+                      node_edge, node_t, node_point, crossings, arc_nodes, arc_lit) -> Segments:
     """The shadows of the lit bits of arcs that the node merge hid. A silhouette edge crossing
     another edge e, seen from the light, at less than eps from a node, merges into that node,
     so the arc next to it starts at the node and its one receiver is the face beyond the
     crossing; the bit between node and crossing shadows the face on this side of e. That bit is
     shorter than eps along the silhouette, but a receiver seen at a grazing angle (or far from
     a lamp) stretches it to several eps, enough to leave the shadow's outline open there (the
-    curve then cuts nothing, and the face keeps one state on both sides of it). Each such bit
+    curve then cuts nothing, and the face keeps one state on both sides of it). e may be an
+    i-edge (its faces: the two that cross there), where a crossing with an edge far behind,
+    seen within eps, gave the node its parameter and the shadow stopped short of it. Each such bit
     is projected along the light onto the planes of e's faces lying beyond it (the split clips
     it to its face): the part of the outline that the merge dropped. When the bit's lines pass
     by e instead (e is a blocker's edge, not the receiver's), they go on to what lies behind
@@ -719,7 +721,7 @@ def _merged_crossings(scene: Scene, light, eps: float, tracer: Tracer, sil, occ,
     start_arc[arc_nodes[:, 0]] = np.arange(len(arc_nodes))
     end_arc[arc_nodes[:, 1]] = np.arange(len(arc_nodes))
     arc = np.where(gap > 0, start_arc[j], end_arc[j])
-    ok = (node_edge[j] == ce) & (np.abs(gap) > Tolerances(eps).min_segment / 4) & (other >= 0) & (arc >= 0)
+    ok = (node_edge[j] == ce) & (np.abs(gap) > Tolerances(eps).min_segment / 4) & (arc >= 0)
     idx = np.flatnonzero(ok)
     if not idx.size:
         return empty
@@ -737,7 +739,7 @@ def _merged_crossings(scene: Scene, light, eps: float, tracer: Tracer, sil, occ,
     # the faces of each crossed edge (every copy of its welded edge) that the bit's middle line
     # reaches with nothing in between (on a face seen at a grazing angle that point lies far
     # along the light), and the faces that line meets
-    i, f = scene.faces_on_welded_edges(scene.welded_edge[other[idx]])
+    i, f = _faces_of_crossed(scene, iel, other[idx])
     Xm, okm = _project_to_face(scene, light, O[i], f)
     reach = np.where(okm, U.rowdot(Xm - O[i], light.travel(O[i])), -1.0)
     reached = tracer.trace(O[i], light.travel(O[i]), 0.0, np.maximum(reach - eps, 0.0)).solid_face < 0
@@ -759,6 +761,16 @@ def _merged_crossings(scene: Scene, light, eps: float, tracer: Tracer, sil, occ,
     ahead = (d0 >= -tol) & (d1 >= -tol) & (d0 + d1 > 2 * tol)
     good = ok0 & ok1 & ahead & (U.norm(X1 - X0) > Tolerances(eps).min_segment)
     return Segments(f[good], X0[good], X1[good])
+
+
+def _faces_of_crossed(scene: Scene, iel: IElements, other: np.ndarray):
+    """The faces of each crossed edge (ids as in the crossings: a scene edge, every copy of its
+    welded edge; -1 - k: i-edge k, its two faces): (index into other, face)."""
+    on = np.flatnonzero(other >= 0)
+    i, f = scene.faces_on_welded_edges(scene.welded_edge[other[on]])
+    oi = np.flatnonzero(other < 0)
+    return (np.concatenate([on[i], np.repeat(oi, 2)]),
+            np.concatenate([f, iel.edge_faces[-1 - other[oi]].ravel()]))
 
 
 def _project_to_face(scene: Scene, light, P: np.ndarray, face: np.ndarray):
