@@ -52,36 +52,29 @@ class Cycles:
     cyc_start: np.ndarray  # offsets into the ordered half-edges (he_* are sorted by cycle)
 
 
-def _point_in_polygon(scene: Scene, face: np.ndarray, xy: np.ndarray, c2d: np.ndarray):
-    """Even-odd inside test and distance to the boundary of points in their faces' polygons."""
+def _point_in_polygon(scene: Scene, face: np.ndarray, xy: np.ndarray, c2d: np.ndarray) -> np.ndarray:
+    """Even-odd inside test of points in their faces' polygons."""
     inside = np.zeros(len(face), bool)
-    dmin = np.zeros(len(face))
     chunks = list(G.weight_chunks(scene.face_sizes[face]))
-    for sl, (i, d) in zip(chunks, U.parallel_map(
-            lambda sl: _point_in_polygon_chunk(scene, face[sl], xy[sl], c2d), chunks), strict=True):
-        inside[sl], dmin[sl] = i, d
-    return inside, dmin
+    cx, cy = np.ascontiguousarray(c2d[:, 0]), np.ascontiguousarray(c2d[:, 1])  # 1-D gathers
+    for sl, i in zip(chunks, U.parallel_map(
+            lambda sl: _point_in_polygon_chunk(scene, face[sl], xy[sl], cx, cy), chunks), strict=True):
+        inside[sl] = i
+    return inside
 
 
-def _point_in_polygon_chunk(scene: Scene, face: np.ndarray, xy: np.ndarray, c2d: np.ndarray):
+def _point_in_polygon_chunk(scene: Scene, face: np.ndarray, xy: np.ndarray, cx: np.ndarray, cy: np.ndarray):
     k = scene.face_sizes[face]
     rep = np.repeat(np.arange(len(face)), k)
     c = scene.face_offsets[face][rep] + G.ragged_arange(k)
-    a = c2d[c]
-    b = c2d[scene.corner_next[c]]
-    p = xy[rep]
-    cond = (a[:, 1] > p[:, 1]) != (b[:, 1] > p[:, 1])
+    cn = scene.corner_next[c]
+    ax, ay, bx, by = cx[c], cy[c], cx[cn], cy[cn]
+    px, py = xy[:, 0][rep], xy[:, 1][rep]
+    cond = (ay > py) != (by > py)
     with np.errstate(divide="ignore", invalid="ignore"):
-        xint = a[:, 0] + (p[:, 1] - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
-    crossing = cond & (p[:, 0] < xint)
-    inside = np.bincount(rep, weights=crossing, minlength=len(face)) % 2 == 1
-    ab = b - a
-    L2 = np.maximum(U.rowdot(ab, ab), 1e-300)
-    t = np.clip(U.rowdot(p - a, ab) / L2, 0, 1)
-    d = U.norm(p - (a + ab * t[:, None]))
-    dmin = np.full(len(face), np.inf)
-    np.minimum.at(dmin, rep, d)
-    return inside, dmin
+        xint = ax + (py - ay) * (bx - ax) / (by - ay)
+    crossing = cond & (px < xint)
+    return np.bincount(rep, weights=crossing, minlength=len(face)) % 2 == 1
 
 
 def _merge_close(face: np.ndarray, xy: np.ndarray, g: float) -> np.ndarray:
@@ -281,6 +274,11 @@ class Arrangement:
         box = [(np.minimum(it_p0[:, ax], it_p1[:, ax]) - pad, np.maximum(it_p0[:, ax], it_p1[:, ax]))
                for ax in (0, 1)]
 
+        # the items' ends one axis at a time: the pair tests gather 1-D arrays (the same float64
+        # values as the row-wise products of 2-vectors)
+        p0x, p0y = it_p0[:, 0].copy(), it_p0[:, 1].copy()
+        p1x, p1y = it_p1[:, 0].copy(), it_p1[:, 1].copy()
+
         def pair_records(AB):
             # the pairs of a chunk of cells, each once (a pair met in several cells of one chunk)
             i, j = AB
@@ -291,16 +289,16 @@ class Arrangement:
                 keep = (lo_[A] <= hi_[B]) & (lo_[B] <= hi_[A])
                 A, B = A[keep], B[keep]
             A, B = G.unique_pairs(A, B)
-            P0, P1 = it_p0[A], it_p1[A]
-            Q0, Q1 = it_p0[B], it_p1[B]
-            rA, rB = P1 - P0, Q1 - Q0
-            lA = U.norm(rA)
-            lB = U.norm(rB)
-            den = U.cross2(rA, rB)
-            w = Q0 - P0
+            ax, ay, bx, by = p0x[A], p0y[A], p0x[B], p0y[B]
+            rax, ray = p1x[A] - ax, p1y[A] - ay
+            rbx, rby = p1x[B] - bx, p1y[B] - by
+            lA = np.sqrt(rax * rax + ray * ray)
+            lB = np.sqrt(rbx * rbx + rby * rby)
+            den = rax * rby - ray * rbx
+            wx, wy = bx - ax, by - ay
             with np.errstate(divide="ignore", invalid="ignore"):
-                t = U.cross2(w, rB) / den
-                u = U.cross2(w, rA) / den
+                t = (wx * rby - wy * rbx) / den
+                u = (wx * ray - wy * rax) / den
             tolA = eps / np.maximum(lA, 1e-300)
             tolB = eps / np.maximum(lB, 1e-300)
             proper = (
@@ -308,19 +306,22 @@ class Arrangement:
                 & (t > tolA) & (t < 1 - tolA) & (u > tolB) & (u < 1 - tolB)
             )
             ip = np.flatnonzero(proper)
-            cross = (A[ip], B[ip], t[ip], u[ip], P0[ip] + rA[ip] * t[ip, None])
+            tp = t[ip]
+            X = np.stack([ax[ip] + rax[ip] * tp, ay[ip] + ray[ip] * tp], axis=1)
+            cross = (A[ip], B[ip], tp, u[ip], X)
             # end points within eps of the other segment (T-junctions, overlaps, touching ends)
             ends = []
-            for (S0, rS, lS, items_S), (T_pid, T_pts) in (
-                ((P0, rA, lA, A), (item_pid0[B], Q0)),
-                ((P0, rA, lA, A), (item_pid1[B], Q1)),
-                ((Q0, rB, lB, B), (item_pid0[A], P0)),
-                ((Q0, rB, lB, B), (item_pid1[A], P1)),
+            for (sx, sy, rx, ry, lS, items_S), (T_pid, tx, ty) in (
+                ((ax, ay, rax, ray, lA, A), (item_pid0[B], bx, by)),
+                ((ax, ay, rax, ray, lA, A), (item_pid1[B], p1x[B], p1y[B])),
+                ((bx, by, rbx, rby, lB, B), (item_pid0[A], ax, ay)),
+                ((bx, by, rbx, rby, lB, B), (item_pid1[A], p1x[A], p1y[A])),
             ):
                 L2 = np.maximum(lS * lS, 1e-300)
-                tt = U.rowdot(T_pts - S0, rS) / L2
+                tt = ((tx - sx) * rx + (ty - sy) * ry) / L2
                 ttc = np.clip(tt, 0, 1)
-                d = U.norm(S0 + rS * ttc[:, None] - T_pts)
+                ex, ey = sx + rx * ttc - tx, sy + ry * ttc - ty
+                d = np.sqrt(ex * ex + ey * ey)
                 tol = eps / np.maximum(lS, 1e-300)
                 ok = (d <= eps) & (tt >= -tol) & (tt <= 1 + tol)
                 ends.append((items_S[ok], ttc[ok], T_pid[ok]))
@@ -442,11 +443,13 @@ class Arrangement:
         su, sv = cp_[:-1][same], cp_[1:][same]
         sface = cf_[:-1][same]
         sitem = ci_[:-1][same]
-        del o2, ci_, cp_, cf_, same
-        xa = pt_xy_of(verts, sc, sface, su, self.c2d)
-        xb = pt_xy_of(verts, sc, sface, sv, self.c2d)
+        # each point once, in its record's face (a sub-edge's two ends are records of its item,
+        # so of one face)
+        X = pt_xy_of(verts, sc, cf_, cp_, self.c2d)
+        xa, xb = X[:-1][same], X[1:][same]
+        del o2, ci_, cp_, cf_, same, X
         good = su != sv
-        inside, _ = _point_in_polygon(sc, sface, 0.5 * (xa + xb), self.c2d)
+        inside = _point_in_polygon(sc, sface, 0.5 * (xa + xb), self.c2d)
         # keep pieces inside the face, except those running along its boundary (already there):
         # only pieces between two boundary vertices can (an interior point lies farther than
         # eps from its face's boundary, else it would have been put on it)
@@ -462,22 +465,27 @@ class Arrangement:
         their face; boundary items are the corners of ``faces`` in order (k corners each)."""
         fpos = np.searchsorted(faces, face)
         start = np.cumsum(k) - k
-        out = U.parallel_map(lambda sl: self._on_boundary_chunk(k, start, pid[sl], fpos[sl], xy[sl], a, b),
+        # per item, once: its start and direction, one axis at a time (1-D gathers), and its
+        # squared length (the same float64 values as row-wise dot products of 2-vectors)
+        ax, ay = a[:, 0].copy(), a[:, 1].copy()
+        abx, aby = b[:, 0] - ax, b[:, 1] - ay
+        items = (ax, ay, abx, aby, np.maximum(abx * abx + aby * aby, 1e-300))
+        out = U.parallel_map(lambda sl: self._on_boundary_chunk(k, start, pid[sl], fpos[sl], xy[sl], items),
                              G.weight_chunks(k[fpos]))
         if not out:
             return np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64)
         return tuple(np.concatenate(c) for c in zip(*out, strict=True))
 
-    def _on_boundary_chunk(self, k, start, pid, fpos, xy, a, b):
-        eps = self.eps
+    def _on_boundary_chunk(self, k, start, pid, fpos, xy, items):
+        ax, ay, abx, aby, L2 = items
         kk = k[fpos]
         rep = np.repeat(np.arange(len(pid)), kk)
         item = start[fpos].repeat(kk) + G.ragged_arange(kk)
-        ab = b[item] - a[item]
-        L2 = np.maximum(U.rowdot(ab, ab), 1e-300)
-        t = np.clip(U.rowdot(xy[rep] - a[item], ab) / L2, 0, 1)
-        d = U.norm(a[item] + ab * t[:, None] - xy[rep])
-        ok = d <= eps
+        px, py = xy[:, 0][rep], xy[:, 1][rep]
+        ix, iy, jx, jy = ax[item], ay[item], abx[item], aby[item]
+        t = np.clip(((px - ix) * jx + (py - iy) * jy) / L2[item], 0, 1)
+        ex, ey = ix + jx * t - px, iy + jy * t - py
+        ok = np.sqrt(ex * ex + ey * ey) <= self.eps
         return item[ok], t[ok], pid[rep[ok]]
 
     # -------------------------------------------------------------- cycles
@@ -558,12 +566,18 @@ class Arrangement:
         twin = np.r_[np.arange(m, 2 * m), np.arange(m)]
         # next(h) = the half-edge leaving h's head just before twin(h) in counter-clockwise order
         nxt = prev_in_ccw[rank[twin]]
-        # cycle labels by pointer jumping (min index in the orbit)
+        # cycle labels by pointer jumping (min index in the orbit). After round s, lab(h) is the
+        # min over the 2^s half-edges from h on; a round that changes nothing means lab(h) <=
+        # lab(h + 2^s) for every h, so lab is constant along each cycle: it is the cycle's min
+        # (cycles are short: a few rounds, not log2 of all half-edges)
         lab = np.arange(2 * m)
         jump = nxt.copy()
         steps = 0
         while (1 << steps) < 2 * m + 2:
-            lab = np.minimum(lab, lab[jump])
+            new = np.minimum(lab, lab[jump])
+            if np.array_equal(new, lab):
+                break
+            lab = new
             jump = jump[jump]
             steps += 1
         # rank along each cycle: steps from its leader, by list ranking over predecessors
@@ -592,19 +606,22 @@ def pt_xy_of(verts: Vertices, sc: Scene, face: np.ndarray, vid: np.ndarray, c2d)
     out = np.empty((len(vid), 2))
     n0 = verts.n_orig
     ns = len(verts.split_t)
-    P3 = np.empty((len(vid), 3))
-    orig = vid < n0
-    P3[orig] = sc.vertices[vid[orig]]
-    spl = (vid >= n0) & (vid < n0 + ns)
-    si = vid[spl] - n0
-    e = verts.split_edge[si]
-    t = verts.split_t[si]
-    P3[spl] = sc.vertices[sc.edges[e, 0]] * (1 - t)[:, None] + sc.vertices[sc.edges[e, 1]] * t[:, None]
     inn = vid >= n0 + ns
-    o, ax, ay = sc.face_frame
-    pn = ~inn
-    d = P3[pn] - o[face[pn]]
-    out[pn, 0] = U.rowdot(d, ax[face[pn]])
-    out[pn, 1] = U.rowdot(d, ay[face[pn]])
-    out[inn] = verts.inner_xy[vid[inn] - n0 - ns]
+    ii = np.flatnonzero(inn)
+    out[ii] = verts.inner_xy[vid[ii] - n0 - ns]
+    pn = np.flatnonzero(~inn)
+    if pn.size:  # original vertices and splits of scene edges: their 3-D points in the face's frame
+        v = vid[pn]
+        P3 = np.empty((len(pn), 3))
+        orig = v < n0
+        P3[orig] = sc.vertices[v[orig]]
+        si = v[~orig] - n0
+        e = verts.split_edge[si]
+        t = verts.split_t[si]
+        P3[~orig] = sc.vertices[sc.edges[e, 0]] * (1 - t)[:, None] + sc.vertices[sc.edges[e, 1]] * t[:, None]
+        o, ax, ay = sc.face_frame
+        f = face[pn]
+        d = P3 - o[f]
+        out[pn, 0] = U.rowdot(d, ax[f])
+        out[pn, 1] = U.rowdot(d, ay[f])
     return out
