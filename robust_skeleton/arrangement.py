@@ -56,7 +56,7 @@ def _point_in_polygon(scene: Scene, face: np.ndarray, xy: np.ndarray, c2d: np.nd
     """Even-odd inside test of points in their faces' polygons."""
     inside = np.zeros(len(face), bool)
     chunks = list(G.weight_chunks(scene.face_sizes[face]))
-    cx, cy = np.ascontiguousarray(c2d[:, 0]), np.ascontiguousarray(c2d[:, 1])  # 1-D gathers
+    cx, cy = c2d[:, 0], c2d[:, 1]  # 1-D gathers (views)
     for sl, i in zip(chunks, U.parallel_map(
             lambda sl: _point_in_polygon_chunk(scene, face[sl], xy[sl], cx, cy), chunks), strict=True):
         inside[sl] = i
@@ -274,10 +274,9 @@ class Arrangement:
         box = [(np.minimum(it_p0[:, ax], it_p1[:, ax]) - pad, np.maximum(it_p0[:, ax], it_p1[:, ax]))
                for ax in (0, 1)]
 
-        # the items' ends one axis at a time: the pair tests gather 1-D arrays (the same float64
-        # values as the row-wise products of 2-vectors)
-        p0x, p0y = it_p0[:, 0].copy(), it_p0[:, 1].copy()
-        p1x, p1y = it_p1[:, 0].copy(), it_p1[:, 1].copy()
+        # the items' ends one axis at a time (views): the pair tests gather 1-D arrays (the same
+        # float64 values as the row-wise products of 2-vectors)
+        p0x, p0y, p1x, p1y = it_p0[:, 0], it_p0[:, 1], it_p1[:, 0], it_p1[:, 1]
 
         def pair_records(AB):
             # the pairs of a chunk of cells, each once (a pair met in several cells of one chunk)
@@ -425,8 +424,8 @@ class Arrangement:
         rc = cl[inv_o[: len(eid)]]
         cand = cl_vid[rc]
         t_item = np.where(fwd, cl_t[rc], 1.0 - cl_t[rc])
-        a2, b2 = self.c2d[bcorner], self.c2d[sc.corner_next[bcorner]]
-        dist = U.norm(a2 + (b2 - a2) * t_item[:, None] - pt_xy[r_pid])
+        a2, b2 = G.take_rows(self.c2d, bcorner), G.take_rows(self.c2d, sc.corner_next[bcorner])
+        dist = U.norm(a2 + (b2 - a2) * t_item[:, None] - G.take_rows(pt_xy, r_pid))
         o2 = np.lexsort((cand, dist, r_pid))
         first = o2[G.group_starts(r_pid[o2])]
         pid_final[r_pid[first]] = cand[first]
@@ -467,7 +466,7 @@ class Arrangement:
         start = np.cumsum(k) - k
         # per item, once: its start and direction, one axis at a time (1-D gathers), and its
         # squared length (the same float64 values as row-wise dot products of 2-vectors)
-        ax, ay = a[:, 0].copy(), a[:, 1].copy()
+        ax, ay = a[:, 0], a[:, 1]
         abx, aby = b[:, 0] - ax, b[:, 1] - ay
         items = (ax, ay, abx, aby, np.maximum(abx * abx + aby * aby, 1e-300))
         out = U.parallel_map(lambda sl: self._on_boundary_chunk(k, start, pid[sl], fpos[sl], xy[sl], items),
@@ -591,7 +590,7 @@ class Arrangement:
             pr = pr[pr]
         order = np.lexsort((d, lab))
         hf, hu, hv, he, lab = hf[order], hu[order], hv[order], he[order], lab[order]
-        xy_u, xy_v = xy_u[order], xy_v[order]
+        xy_u, xy_v = G.take_rows(xy_u, order), G.take_rows(xy_v, order)
         cstart = np.flatnonzero(np.r_[True, lab[1:] != lab[:-1]])
         cyc_id = np.cumsum(np.r_[True, lab[1:] != lab[:-1]]) - 1
         cr = U.cross2(xy_u, xy_v)
@@ -608,20 +607,21 @@ def pt_xy_of(verts: Vertices, sc: Scene, face: np.ndarray, vid: np.ndarray, c2d)
     ns = len(verts.split_t)
     inn = vid >= n0 + ns
     ii = np.flatnonzero(inn)
-    out[ii] = verts.inner_xy[vid[ii] - n0 - ns]
+    out[ii] = G.take_rows(verts.inner_xy, vid[ii] - n0 - ns)
     pn = np.flatnonzero(~inn)
     if pn.size:  # original vertices and splits of scene edges: their 3-D points in the face's frame
         v = vid[pn]
         P3 = np.empty((len(pn), 3))
         orig = v < n0
-        P3[orig] = sc.vertices[v[orig]]
+        P3[orig] = G.take_rows(sc.vertices, v[orig])
         si = v[~orig] - n0
         e = verts.split_edge[si]
         t = verts.split_t[si]
-        P3[~orig] = sc.vertices[sc.edges[e, 0]] * (1 - t)[:, None] + sc.vertices[sc.edges[e, 1]] * t[:, None]
+        P3[~orig] = (G.take_rows(sc.vertices, sc.edges[e, 0]) * (1 - t)[:, None]
+                     + G.take_rows(sc.vertices, sc.edges[e, 1]) * t[:, None])
         o, ax, ay = sc.face_frame
         f = face[pn]
-        d = P3 - o[f]
-        out[pn, 0] = U.rowdot(d, ax[f])
-        out[pn, 1] = U.rowdot(d, ay[f])
+        d = P3 - G.take_rows(o, f)
+        out[pn, 0] = U.rowdot(d, G.take_rows(ax, f))
+        out[pn, 1] = U.rowdot(d, G.take_rows(ay, f))
     return out

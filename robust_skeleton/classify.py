@@ -30,10 +30,10 @@ def sample_points(scene, regions: Regions, verts, arr, ranks=(0, 3), fracs=(0.5,
     n = np.diff(regions.offsets)
     ridx = np.repeat(np.arange(len(n)), n)
     nxt = G.next_in_rows(regions.offsets)
-    e = xy[nxt] - xy
+    e = G.take_rows(xy, nxt) - xy
     L = U.norm(e)
     # region orientation (positive = CCW); unsplit faces are CCW in their frame by construction
-    area = np.bincount(ridx, weights=U.cross2(xy, xy[nxt]), minlength=len(n))
+    area = np.bincount(ridx, weights=U.cross2(xy, G.take_rows(xy, nxt)), minlength=len(n))
     sgn = np.where(area >= 0, 1.0, -1.0)
     o = np.lexsort((-L, ridx))
     pos = np.arange(len(o)) - np.repeat(regions.offsets[:-1], n)
@@ -48,7 +48,7 @@ def sample_points(scene, regions: Regions, verts, arr, ranks=(0, 3), fracs=(0.5,
         rng = np.random.default_rng(20261214)
         along = rng.uniform(0.3, 0.7, len(pick))
         frac = rng.uniform(0.3, 0.7, len(pick))
-    m = xy[pick] + along[:, None] * e[pick]
+    m = G.take_rows(xy, pick) + along[:, None] * G.take_rows(e, pick)
     nin = np.stack([-e[pick, 1], e[pick, 0]], axis=1) / np.maximum(L[pick], 1e-300)[:, None]
     nin *= sgn[sr, None]
     # nearest crossing of the inward ray with the region's other edges, and the distance to the
@@ -60,10 +60,10 @@ def sample_points(scene, regions: Regions, verts, arr, ranks=(0, 3), fracs=(0.5,
         c = cnt[sl]
         s_rep = np.repeat(np.arange(sl.start, sl.stop), c)
         ed = regions.offsets[sr[sl]].repeat(c) + G.ragged_arange(c)
-        a = xy[ed]
-        b = xy[nxt[ed]]
-        mm = m[s_rep]
-        dd = nin[s_rep]
+        a = G.take_rows(xy, ed)
+        b = G.take_rows(xy, nxt[ed])
+        mm = G.take_rows(m, s_rep)
+        dd = G.take_rows(nin, s_rep)
         ab = b - a
         den = U.cross2(dd, ab)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -74,12 +74,12 @@ def sample_points(scene, regions: Regions, verts, arr, ranks=(0, 3), fracs=(0.5,
         tmin[sl] = np.where(np.isfinite(tmin[sl]), tmin[sl], L[pick[sl]])
         if clearance:  # the chunk's picks are complete: their points are known
             p_sl = m[sl] + nin[sl] * (frac[sl] * tmin[sl])[:, None]
-            d, _ = G.point_segment_distance(p_sl[s_rep - sl.start], a, b)
+            d, _ = G.point_segment_distance(G.take_rows(p_sl, s_rep - sl.start), a, b)
             np.minimum.at(dmin, s_rep, d)
     pts = m + nin * (frac * tmin)[:, None]
     f = regions.face[sr]
     o3, ax, ay = scene.face_frame
-    P3 = o3[f] + ax[f] * pts[:, :1] + ay[f] * pts[:, 1:]
+    P3 = G.take_rows(o3, f) + G.take_rows(ax, f) * pts[:, :1] + G.take_rows(ay, f) * pts[:, 1:]
     if not clearance:
         return sr, P3
     return sr, P3, dmin

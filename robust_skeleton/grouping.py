@@ -162,6 +162,13 @@ def point_segment_distance(P: np.ndarray, A: np.ndarray, B: np.ndarray) -> tuple
     return row_norm(P - (A + ab * t[:, None])), t
 
 
+def take_rows(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``a[idx]`` for an integer index array along the first axis, by ``np.take``: the same
+    values, several times faster than fancy indexing for arrays of small rows ((n, 2), (n, 3),
+    (n, 3, 3))."""
+    return np.take(a, idx, axis=0)
+
+
 def ragged_arange(counts: np.ndarray) -> np.ndarray:
     """Concatenation of arange(c) for each c in counts."""
     counts = np.asarray(counts, dtype=np.int64)

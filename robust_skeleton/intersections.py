@@ -139,7 +139,7 @@ def _pair_elements(scene: Scene, eps: float, tn: np.ndarray, off: np.ndarray, w:
     keep = tface[a] != tface[b]
     # corner i of a is corner j of b: nine 1-D comparisons (numpy reduces short axes slowly);
     # the corners of a (of b) that are corners of the other, and how many corner pairs match
-    wa, wb = w[a].T, w[b].T
+    wa, wb = G.take_rows(w, a).T, G.take_rows(w, b).T
     eq = [[wa[i] == wb[j] for j in range(3)] for i in range(3)]
     on_a = np.stack([eq[i][0] | eq[i][1] | eq[i][2] for i in range(3)], axis=1)
     on_b = np.stack([eq[0][j] | eq[1][j] | eq[2][j] for j in range(3)], axis=1)
@@ -167,13 +167,13 @@ def _pair_elements(scene: Scene, eps: float, tn: np.ndarray, off: np.ndarray, w:
     keep = np.ones(len(a), bool)
     for T_, n_, on in ((a, b, on_a), (b, a, on_b)):  # the second side only for the pairs the first kept
         sh = on[vi]
-        dd = np.einsum("mkj,mj->mk", tv[T_[vi]], tn[n_[vi]]) - off[n_[vi], None]
+        dd = np.einsum("mkj,mj->mk", G.take_rows(tv, T_[vi]), G.take_rows(tn, n_[vi])) - off[n_[vi], None]
         up, dn = (dd > rnd) | sh, (dd < -rnd) | sh
         out = (up[:, 0] & up[:, 1] & up[:, 2]) | (dn[:, 0] & dn[:, 1] & dn[:, 2])
         keep[vi[out]] = False
         vi = vi[~out]
     a, b, vp = a[keep], b[keep], vpair[keep]
-    A, B, nA, nB = tv[a], tv[b], tn[a], tn[b]
+    A, B, nA, nB = G.take_rows(tv, a), G.take_rows(tv, b), G.take_rows(tn, a), G.take_rows(tn, b)
     thr = np.where(vp, rnd, eps)
     onA = vp[:, None] & on_a[keep]
     onB = vp[:, None] & on_b[keep]

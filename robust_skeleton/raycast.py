@@ -254,25 +254,24 @@ class Tracer:
         it = 0
         while active.size and it < max_iter:
             it += 1
-            o = O[active] + D[active] * tcur[active, None]
+            Da = G.take_rows(D, active)
+            o = G.take_rows(O, active) + Da * tcur[active, None]
             if lift is not None:
-                o += lift[active]
-            tri, t = self._cast(o, D[active], tmax[active] - tcur[active])
+                o += G.take_rows(lift, active)
+            tri, t = self._cast(o, Da, tmax[active] - tcur[active])
             hit = tri >= 0
             active_h = active[hit]
             tri = tri[hit]
-            cls, elem = P.classify_stab(
-                O[active_h], D[active_h], self.tri_v[tri], self.tri_real[tri], self.eps
-            )
+            Oh, Dh, T = G.take_rows(O, active_h), G.take_rows(D, active_h), G.take_rows(self.tri_v, tri)
+            cls, elem = P.classify_stab(Oh, Dh, T, self.tri_real[tri], self.eps)
             thit = tcur[active_h] + t[hit]
             # Embree's float32 distance is only a hint: where the line crosses the triangle's
             # plane, in float64, must lie on the traced part (a ray grazing a plane that holds
             # its end, such as a lamp lying on a face, is otherwise "hit" too early)
-            T = self.tri_v[tri]
-            nrm = self.tri_n[tri]
-            den = U.rowdot(nrm, D[active_h])
+            nrm = G.take_rows(self.tri_n, tri)
+            den = U.rowdot(nrm, Dh)
             with np.errstate(divide="ignore", invalid="ignore"):
-                tp = U.rowdot(nrm, T[:, 0] - O[active_h]) / den
+                tp = U.rowdot(nrm, T[:, 0] - Oh) / den
             outside = (den != 0) & ((tp < tmin[active_h]) | (tp > tmax[active_h]))
             cls = np.where(outside & (cls == P.FULL), P.MISS, cls)
             if ignore is not None:
@@ -362,7 +361,7 @@ class Tracer:
         eps = self.eps
         tmin = np.broadcast_to(np.asarray(tmin, dtype=np.float64), (r,))
         tmax = np.broadcast_to(np.asarray(tmax, dtype=np.float64), (r,))
-        X = O[gray] + D[gray] * gt[:, None]
+        X = G.take_rows(O, gray) + G.take_rows(D, gray) * gt[:, None]
         q, tri = self.grid.near(X, Tolerances(eps).near_surface)
         ray, tri = G.unique_pairs(gray[q], tri)
         if ignore is not None:
@@ -371,24 +370,26 @@ class Tracer:
             if group is None:
                 keep &= ~self.in_plane_of(tri, ignore[ray])
             ray, tri = ray[keep], tri[keep]
-        T = self.tri_v[tri]
+        T = G.take_rows(self.tri_v, tri)
         # the triangle must be met on the part of the ray that is traced: where the line crosses
         # its plane, or, for a triangle seen (almost) edge-on, somewhere along its extent
-        n = self.tri_n[tri]
-        den = U.rowdot(n, D[ray])
+        n = G.take_rows(self.tri_n, tri)
+        Or, Dr = G.take_rows(O, ray), G.take_rows(D, ray)
+        den = U.rowdot(n, Dr)
         diam = np.max(U.norm(T - np.roll(T, 1, axis=1)), axis=1)
         steep = np.abs(den) * diam > eps * U.norm(n)
         with np.errstate(divide="ignore", invalid="ignore"):
-            tp = U.rowdot(n, T[:, 0] - O[ray]) / den
-        tt = np.einsum("mkj,mj->mk", T - O[ray, None, :], D[ray])
+            tp = U.rowdot(n, T[:, 0] - Or) / den
+        tt = np.einsum("mkj,mj->mk", T - Or[:, None, :], Dr)
         keep = np.where(steep, (tp >= tmin[ray]) & (tp <= tmax[ray]),
                         (tt.max(1) >= tmin[ray]) & (tt.min(1) <= tmax[ray]))
         ray, tri, T = ray[keep], tri[keep], T[keep]
-        cls, elem = P.classify_stab(O[ray], D[ray], T, self.tri_real[tri], eps)
+        Or, Dr = Or[keep], Dr[keep]
+        cls, elem = P.classify_stab(Or, Dr, T, self.tri_real[tri], eps)
         out[ray[cls == P.FULL]] = True
         g = (cls == P.EDGE) | (cls == P.VERTEX) | (cls == P.MULTI)
         ray, T, cls, elem = ray[g], T[g], cls[g], elem[g]
-        start, width = P.stab_slices(O[ray], D[ray], T, cls, elem, eps)
+        start, width = P.stab_slices(Or[g], Dr[g], T, cls, elem, eps)
         ok = width > 0
         uniq, grp = np.unique(ray[ok], return_inverse=True)
         cov = P.slices_cover(grp.ravel(), start[ok], width[ok], len(uniq), tol=Tolerances(self.eps).fan_gap)

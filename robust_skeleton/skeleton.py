@@ -198,10 +198,10 @@ def _crossings_chunk(scene, light, grid, sil_all, gp0, gp1, gid, eps, part):
     V = scene.vertices
     E = scene.edges
     sil = sil_all[part]
-    si, gi = grid.candidates(V[E[sil, 0]], V[E[sil, 1]])
+    si, gi = grid.candidates(G.take_rows(V, E[sil, 0]), G.take_rows(V, E[sil, 1]))
     keep = gid[gi] != sil[si]
     si, gi = si[keep], gi[keep]
-    A, B = V[E[sil[si], 0]], V[E[sil[si], 1]]
+    A, B = G.take_rows(V, E[sil[si], 0]), G.take_rows(V, E[sil[si], 1])
     G0, G1 = gp0[gi], gp1[gi]
     eAB = B - A
     lenA = U.norm(eAB)
@@ -291,8 +291,8 @@ def _nodes(scene: Scene, light, eps: float, iel: IElements, sil: np.ndarray):
     we = scene.welded_edge
     first = np.unique(we[we >= 0], return_index=True)[1]
     reps_all = np.flatnonzero(we >= 0)[first]
-    gp0 = np.concatenate([V[E[reps_all, 0]], iel.edge_p0])
-    gp1 = np.concatenate([V[E[reps_all, 1]], iel.edge_p1])
+    gp0 = np.concatenate([G.take_rows(V, E[reps_all, 0]), iel.edge_p0])
+    gp1 = np.concatenate([G.take_rows(V, E[reps_all, 1]), iel.edge_p1])
     gid = np.concatenate([reps_all, -1 - np.arange(len(iel.edge_p0))])
     ce, ct, co, n_pairs = _crossings(scene, light, sil, gp0, gp1, gid, eps)
     # i-vertices on silhouette edges
@@ -322,7 +322,7 @@ def _nodes(scene: Scene, light, eps: float, iel: IElements, sil: np.ndarray):
     )
     n_cand = len(n_t)
     # merge nodes closer than eps along their edge (seed 5.3.4)
-    lens = U.norm(V[E[sil, 1]] - V[E[sil, 0]])
+    lens = U.norm(G.take_rows(V, E[sil, 1]) - G.take_rows(V, E[sil, 0]))
     o = np.lexsort((kinds, n_t, n_edge))
     n_edge, n_t, kinds, n_other = n_edge[o], n_t[o], kinds[o], n_other[o]
     brk = np.r_[True, (n_edge[1:] != n_edge[:-1]) | ((n_t[1:] - n_t[:-1]) * lens[n_edge[1:]] > eps)]
@@ -341,7 +341,7 @@ def _nodes(scene: Scene, light, eps: float, iel: IElements, sil: np.ndarray):
     node_kind = kinds[firsts]
     node_other = n_other[firsts]
     node_ngen = np.bincount(cl, minlength=ncl) + 2
-    ea, eb = V[E[sil[node_edge], 0]], V[E[sil[node_edge], 1]]
+    ea, eb = G.take_rows(V, E[sil[node_edge], 0]), G.take_rows(V, E[sil[node_edge], 1])
     node_point = ea + (eb - ea) * node_t[:, None]
     nodes = (node_edge, node_t, node_point, node_kind, node_other, node_ngen)
     return nodes, (ce, ct, gid[co]), n_cand, n_pairs
@@ -361,8 +361,8 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
     arc_nodes = np.stack([a0, a0 + 1], axis=1)
     arc_edge = node_edge[a0]
     t0, t1 = node_t[a0], node_t[a0 + 1]
-    A = V[E[sil[arc_edge], 0]]
-    B = V[E[sil[arc_edge], 1]]
+    A = G.take_rows(V, E[sil[arc_edge], 0])
+    B = G.take_rows(V, E[sil[arc_edge], 1])
     M = A + (B - A) * (0.5 * (t0 + t1))[:, None]
     # the arc's middle line, moved eps/2 to the free side of the silhouette edge
     O = _free_offset(light, M, B - A, occ[arc_edge], Tolerances(eps).free_offset)
@@ -387,7 +387,7 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
     P0 = A[rec_arc] + (B - A)[rec_arc] * t0[rec_arc, None]
     P1 = A[rec_arc] + (B - A)[rec_arc] * t1[rec_arc, None]
     be, bf = _bare_edge_receivers(scene, sil, arc_edge, vf)
-    P0, P1 = np.r_[P0, V[E[sil[be], 0]]], np.r_[P1, V[E[sil[be], 1]]]
+    P0, P1 = np.r_[P0, G.take_rows(V, E[sil[be], 0])], np.r_[P1, G.take_rows(V, E[sil[be], 1])]
     rec_face = np.r_[rec_face, bf]
     X0, ok0 = _project_to_face(scene, light, P0, rec_face)
     X1, ok1 = _project_to_face(scene, light, P1, rec_face)
@@ -607,12 +607,12 @@ def _edge_on_segments(scene: Scene, light, eps, iel: IElements, sil, ce, ct, oth
             fi.append(fj[ok])
     ci, fi = G.unique_pairs(np.concatenate(ci), np.concatenate(fi))
     # a silhouette point in shadow casts nothing (as an arc in shadow casts nothing)
-    lens = U.norm(V[E[sil[ce[ci]], 1]] - V[E[sil[ce[ci]], 0]])
+    lens = U.norm(G.take_rows(V, E[sil[ce[ci]], 1]) - G.take_rows(V, E[sil[ce[ci]], 0]))
     lit = _lit_on_arcs(arcs, ce[ci], ct[ci], eps / np.maximum(lens, 1e-300))
     ci, fi = ci[lit], fi[lit]
     if ci.size == 0:
         return empty
-    A, B = V[E[sil[ce[ci]], 0]], V[E[sil[ce[ci]], 1]]
+    A, B = G.take_rows(V, E[sil[ce[ci]], 0]), G.take_rows(V, E[sil[ce[ci]], 1])
     P = A + (B - A) * ct[ci, None]
     Q = P + light.travel(P) * (2.0 * scene.diagonal)
     n = scene.face_normals[fi]
@@ -713,7 +713,7 @@ def _merged_crossings(scene: Scene, light, eps: float, tracer: Tracer, iel: IEle
     q = ce * 4.0 + ct
     j = np.clip(np.searchsorted(key, q), 1, len(key) - 1)
     j = np.where((node_edge[j - 1] == ce) & ((node_edge[j] != ce) | (q - key[j - 1] < key[j] - q)), j - 1, j)
-    lens = U.norm(V[E[sil[ce], 1]] - V[E[sil[ce], 0]])
+    lens = U.norm(G.take_rows(V, E[sil[ce], 1]) - G.take_rows(V, E[sil[ce], 0]))
     gap = (ct - node_t[j]) * lens
     # the arc on the crossing's side of its node, lit
     start_arc = np.full(len(node_edge), -1)
@@ -728,7 +728,7 @@ def _merged_crossings(scene: Scene, light, eps: float, tracer: Tracer, iel: IEle
     # the bit's middle line, moved eps/2 to the free side: the bit is lit when its arc is, or
     # when that line reaches the light (a crossing with a blocker's edge can end the shadow
     # there: the bit is lit and its arc is not)
-    A, B = V[E[sil[ce[idx]], 0]], V[E[sil[ce[idx]], 1]]
+    A, B = G.take_rows(V, E[sil[ce[idx]], 0]), G.take_rows(V, E[sil[ce[idx]], 1])
     M = A + (B - A) * (0.5 * (ct[idx] + node_t[j[idx]]))[:, None]
     O = _free_offset(light, M, B - A, occ[ce[idx]], Tolerances(eps).free_offset)
     back = _towards_light(tracer, light, O, eps)
@@ -749,7 +749,7 @@ def _merged_crossings(scene: Scene, light, eps: float, tracer: Tracer, iel: IEle
     r = idx[i]
     keep = ~scene.degenerate_face[f]
     r, f = r[keep], f[keep]
-    A, B = V[E[sil[ce[r]], 0]], V[E[sil[ce[r]], 1]]
+    A, B = G.take_rows(V, E[sil[ce[r]], 0]), G.take_rows(V, E[sil[ce[r]], 1])
     P0 = node_point[j[r]]
     P1 = A + (B - A) * ct[r, None]
     X0, ok0 = _project_to_face(scene, light, P0, f)
@@ -805,7 +805,7 @@ def node_blockers(sk: Skeleton, scene: Scene, light, eps: float, tracer: Tracer)
     V = scene.vertices
     E = scene.edges
     sil, node_edge, P = sk.silhouette_edge_ids, sk.node_edge, sk.node_point
-    u = V[E[sil[node_edge], 1]] - V[E[sil[node_edge], 0]]
+    u = G.take_rows(V, E[sil[node_edge], 1]) - G.take_rows(V, E[sil[node_edge], 0])
     O = _free_offset(light, P, u, sk.silhouette_free_side[node_edge], Tolerances(eps).free_offset)
     back = _towards_light(tracer, light, O, eps)
     fw = tracer.trace(O, light.travel(O), 0.0, np.inf)
