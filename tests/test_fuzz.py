@@ -112,3 +112,16 @@ def _load_scene(path: Path) -> FuzzScene:
 def test_fuzz_whole_scenes(path):
     """Whole scenes found by the fuzzer (their header says what they exposed)."""
     _assert_exact(_load_scene(path))
+
+
+OPEN = sorted((Path(__file__).parent / "data").glob("open_fuzz_scene_*.txt"))
+
+
+@pytest.mark.parametrize("path", OPEN, ids=[p.stem for p in OPEN])
+@pytest.mark.xfail(strict=True, reason="open: a wall 2e-4 rad off the sun under a lid (README, Known limits)")
+def test_open_fuzz_scenes(path):
+    """Scenes the fuzzer found that are still wrong (their header says how): kept so that the
+    next change is judged on them; each must fail until it is fixed (then it moves to the
+    whole scenes above)."""
+    _assert_exact(_load_scene(path))
+
