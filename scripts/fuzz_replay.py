@@ -13,18 +13,10 @@ from __future__ import annotations
 import os
 import sys
 
-import numpy as np
-
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from tests.fuzz_judge import judge  # noqa: E402
-from tests.fuzz_scenes import FuzzScene  # noqa: E402
-
-
-def load(path: str) -> FuzzScene:
-    """The scene of a fuzz failure file."""
-    text = "\n".join(line for line in open(path).read().splitlines() if not line.startswith("#"))
-    return eval(text, {"np": np, "FuzzScene": FuzzScene})  # our own data files
+from tests.fuzz_scenes import FuzzScene, load_scene  # noqa: E402
 
 
 def fails(fs: FuzzScene) -> tuple[bool, str]:
@@ -61,7 +53,7 @@ def shrink(fs: FuzzScene) -> FuzzScene:
 
 def main(argv: list[str]) -> int:
     if argv[:1] == ["--shrink"] and len(argv) == 2:
-        fs = load(argv[1])
+        fs = load_scene(argv[1])
         if not fails(fs)[0]:
             print("the scene passes: nothing to shrink", file=sys.stderr)
             return 1
@@ -74,7 +66,7 @@ def main(argv: list[str]) -> int:
         return 2
     bad = 0
     for path in argv:
-        f, line = fails(load(path))
+        f, line = fails(load_scene(path))
         bad += f
         print(f"{os.path.basename(path)}: {'FAILS' if f else 'passes'}: {line}", flush=True)
     return 1 if bad else 0

@@ -47,6 +47,14 @@ class FuzzScene:
                 f"label={self.label!r})")
 
 
+def load_scene(path) -> FuzzScene:
+    """A scene saved as the fuzzer writes it (out/fuzz_failures/, tests/data/*fuzz_scene_*.txt):
+    comment lines, then a ``FuzzScene(...)`` expression."""
+    with open(path) as f:
+        text = "\n".join(line for line in f.read().splitlines() if not line.startswith("#"))
+    return eval(text, {"np": np, "FuzzScene": FuzzScene})  # our own data files
+
+
 class _Boxes:
     def __init__(self):
         self.items = []  # (lo, hi)

@@ -20,7 +20,7 @@ from robust_skeleton import Scene, Sun, sun_study
 
 from .fuzz_judge import judge
 from .fuzz_regressions import REGRESSIONS
-from .fuzz_scenes import SUN_DIRS, FuzzScene, fuzz_scenes, resplit_scenes
+from .fuzz_scenes import SUN_DIRS, fuzz_scenes, load_scene, resplit_scenes
 from .oracle import check_partition, check_shadows
 
 
@@ -103,15 +103,10 @@ def test_fuzz_regressions(why, fs):
 WHOLE = sorted((Path(__file__).parent / "data").glob("fuzz_scene_*.txt"))
 
 
-def _load_scene(path: Path) -> FuzzScene:
-    text = "\n".join(line for line in path.read_text().splitlines() if not line.startswith("#"))
-    return eval(text, {"np": np, "FuzzScene": FuzzScene})  # our own data files
-
-
 @pytest.mark.parametrize("path", WHOLE, ids=[p.stem for p in WHOLE])
 def test_fuzz_whole_scenes(path):
     """Whole scenes found by the fuzzer (their header says what they exposed)."""
-    _assert_exact(_load_scene(path))
+    _assert_exact(load_scene(path))
 
 
 OPEN = sorted((Path(__file__).parent / "data").glob("open_fuzz_scene_*.txt"))
@@ -123,5 +118,5 @@ def test_open_fuzz_scenes(path):
     """Scenes the fuzzer found that are still wrong (their header says how): kept so that the
     next change is judged on them; each must fail until it is fixed (then it moves to the
     whole scenes above)."""
-    _assert_exact(_load_scene(path))
+    _assert_exact(load_scene(path))
 

@@ -266,9 +266,9 @@ def test_t_junctions_sees_a_crack_not_a_spike():
     from pathlib import Path
     from types import SimpleNamespace
 
-    from .test_fuzz import _load_scene
+    from .fuzz_scenes import load_scene
 
-    fs = _load_scene(Path(__file__).parent / "data" / "fuzz_scene_20261261a.txt")
+    fs = load_scene(Path(__file__).parent / "data" / "fuzz_scene_20261261a.txt")
     sc = Scene.from_polygons(fs.V, fs.F)
     res = compute_shadows(sc, Sun(fs.light[1]))
     args = (sc.vertices, sc.face_offsets, sc.corner_verts)
