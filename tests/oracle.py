@@ -258,8 +258,103 @@ class Blockers:
         own = None if own_source is None else np.tile(own_source[idx], k)
         h = self.hits(np.concatenate([Si + o for o in offs]), np.tile(Di, (k, 1)), np.tile(tmax[idx], k),
                       tmin, pl, own).reshape(k, len(idx))
-        out[idx[(h != ref[idx]).any(0)]] = -1
+        changed = (h != ref[idx]).any(0)
+        # a ring of directions misses cells of nudges narrower than its spacing (a slit between
+        # two blockers' edges seen side by side): one nudge into every cell as well
+        pl_i = None if planes is None else (planes[0][idx], planes[1][idx])
+        own_i = None if own_source is None else own_source[idx]
+        cr, cx, cy = self.cell_nudges(Si, Di, ax, ay, tmax[idx], tmin, shift, pl_i, own_i)
+        if cr.size:
+            pl = None if pl_i is None else (pl_i[0][cr], pl_i[1][cr])
+            own = None if own_i is None else own_i[cr]
+            hc = self.hits(Si[cr] + cx[:, None] * ax[cr] + cy[:, None] * ay[cr], Di[cr], tmax[idx][cr],
+                           tmin, pl, own)
+            changed[cr[hc != ref[idx][cr]]] = True
+        out[idx[changed]] = -1
         return out
+
+    def cell_nudges(self, S, D, ax, ay, tmax, tmin, shift, planes=None, own_source=None):
+        """Nudges into every cell of the disk of nudges of each ray (radius ``shift``, in the frame
+        ax, ay across the ray). Moved by v, the ray meets a polygon exactly where v lies in the
+        polygon's shadow along the ray, so the answer is constant on each cell that the polygons'
+        edges, seen along the ray, and the disk's circle cut the disk into. Every cell has a
+        corner (two edges crossing, a polygon's corner, an edge meeting the circle): from each
+        corner, a nudge a hair along each bisector of the two curves. Returns (ray, x, y)."""
+        m = len(S)
+        rows_r, rows_a, rows_b = [], [], []
+        tmax = np.broadcast_to(np.asarray(tmax, float), (m,))
+        none_done = np.zeros(m, bool)
+        for (_, _, _, _, _, P, _, _), r, skip in self._each(S, D, shift, none_done, planes, own_source):
+            r = r[~skip]
+            if r.size == 0:
+                continue
+            W = P[None] - S[r][:, None, :]                       # (rays, corners, 3)
+            x = np.einsum("mkj,mj->mk", W, ax[r])
+            y = np.einsum("mkj,mj->mk", W, ay[r])
+            t = np.einsum("mkj,mj->mk", W, D[r])
+            a = np.stack([x, y], axis=2)
+            b = np.roll(a, -1, axis=1)
+            tb = np.roll(t, -1, axis=1)
+            ab = b - a
+            u = np.clip(-(a * ab).sum(2) / np.maximum((ab * ab).sum(2), 1e-300), 0, 1)
+            dist = np.linalg.norm(a + ab * u[..., None], axis=2)
+            tr = (np.maximum(t, tb) >= tmin - shift) & (np.minimum(t, tb) <= tmax[r][:, None] + shift)
+            i, k = np.nonzero((dist <= shift) & tr)
+            rows_r.append(r[i])
+            rows_a.append(a[i, k])
+            rows_b.append(b[i, k])
+        z = np.zeros(0)
+        if not rows_r:
+            return np.zeros(0, dtype=np.int64), z, z
+        ray = np.concatenate(rows_r)
+        A = np.concatenate(rows_a)
+        B = np.concatenate(rows_b)
+        o = np.argsort(ray, kind="stable")
+        ray, A, B = ray[o], A[o], B[o]
+        Dl = B - A
+        L = np.maximum(np.linalg.norm(Dl, axis=1), 1e-300)
+        U1 = Dl / L[:, None]
+        pts, d1, d2, owner = [], [], [], []
+        # pairs of edges of one ray: where they cross (corners of polygons included)
+        end = np.searchsorted(ray, ray, side="right")
+        cnt = end - np.arange(len(ray)) - 1
+        i = np.repeat(np.arange(len(ray)), cnt)
+        j = i + 1 + (np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt))
+        den = Dl[i, 0] * Dl[j, 1] - Dl[i, 1] * Dl[j, 0]
+        ok = np.abs(den) > 1e-12 * L[i] * L[j]
+        i, j, den = i[ok], j[ok], den[ok]
+        w = A[j] - A[i]
+        s = (w[:, 0] * Dl[j, 1] - w[:, 1] * Dl[j, 0]) / den
+        v = (w[:, 0] * Dl[i, 1] - w[:, 1] * Dl[i, 0]) / den
+        X = A[i] + Dl[i] * s[:, None]
+        ok = (s >= -1e-9) & (s <= 1 + 1e-9) & (v >= -1e-9) & (v <= 1 + 1e-9)
+        ok &= np.linalg.norm(X, axis=1) <= shift
+        pts.append(X[ok]), d1.append(U1[i[ok]]), d2.append(U1[j[ok]]), owner.append(ray[i[ok]])
+        # edges meeting the circle
+        qa = (Dl * Dl).sum(1)
+        qb = (A * Dl).sum(1)
+        qc = (A * A).sum(1) - shift * shift
+        disc = qb * qb - qa * qc
+        for sg in (-1.0, 1.0):
+            with np.errstate(invalid="ignore"):
+                s = (-qb + sg * np.sqrt(np.maximum(disc, 0))) / np.maximum(qa, 1e-300)
+            ok = (disc > 0) & (s >= 0) & (s <= 1)
+            X = A[ok] + Dl[ok] * s[ok, None]
+            tang = np.stack([-X[:, 1], X[:, 0]], axis=1) / shift
+            pts.append(X), d1.append(U1[ok]), d2.append(tang), owner.append(ray[ok])
+        X = np.concatenate(pts)
+        d1 = np.concatenate(d1)
+        d2 = np.concatenate(d2)
+        owner = np.concatenate(owner)
+        hair = 1e-6 * shift
+        nx, ny, nr = [], [], []
+        for s1, s2 in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+            b = s1 * d1 + s2 * d2
+            b = b / np.maximum(np.linalg.norm(b, axis=1), 1e-300)[:, None]
+            nx.append(X[:, 0] + hair * b[:, 0])
+            ny.append(X[:, 1] + hair * b[:, 1])
+            nr.append(owner)
+        return np.concatenate(nr), np.concatenate(nx), np.concatenate(ny)
 
 
 def check_shadows(scene_V, offsets, corners, res, light, n_per_face=6, margin=None, seed=0,

@@ -257,6 +257,27 @@ def test_oracle_lamp_within_eps_of_a_face_is_ambiguous_only_there():
     assert bad == 0 and n2 > 50 and bad2 == n2
 
 
+def test_oracle_sees_a_slit_between_two_blockers():
+    """Two blockers' edges seen side by side from a ray, 0.44 and 0.65 eps off it, leave a slit
+    that the ray moved sideways can pass through, though every one of the ring's 48 nudges is
+    blocked: the oracle nudges into every cell of nudges too, so the sample is ambiguous. With
+    the edges overlapping (seen from the ray) the sample stays certainly blocked, and with
+    only the far blocker, certainly lit."""
+    from .oracle import Blockers
+
+    eps = 1e-4
+    S = np.array([[0.0, 0.0, 0.0]])
+    D = np.array([[0.0, 0.0, 1.0]])
+    for a, b, expect in ((0.44, 0.65, -1), (0.44, 0.3, 1), (0.44, 0.44, 1)):
+        near = [[-1.0, -1.0, 1.0], [a * eps, -1.0, 1.0], [a * eps, 1.0, 1.0], [-1.0, 1.0, 1.0]]
+        far = [[b * eps, -1.0, 2.0], [1.0, -1.0, 2.0], [1.0, 1.0, 2.0], [b * eps, 1.0, 2.0]]
+        V = np.array(near + far)
+        off = np.array([0, 4, 8])
+        B = Blockers(V, off, np.arange(len(V)))
+        sh = B.shadowed(S, D, np.array([np.inf]), 2 * eps, 3 * eps)
+        assert sh.tolist() == [expect], (a, b, sh)
+
+
 def test_t_junctions_sees_a_crack_not_a_spike():
     """The seam check (oracle.t_junctions) is not vacuous: a piece that drops its split vertex on
     an edge shared with the next face is a crack; but a face whose outline comes back along that
