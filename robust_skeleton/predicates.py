@@ -210,6 +210,37 @@ def slices_cover(
     return covered
 
 
+def widest_gap(group: np.ndarray, start: np.ndarray, width: np.ndarray, n_groups: int,
+               tol: float = 1e-9) -> np.ndarray:
+    """For each group, the middle of the widest arc of the circle that its slices [start, start +
+    width] leave uncovered (nan for a group that has no slice or whose free arcs are all within
+    tol)."""
+    TWO_PI = 2 * np.pi
+    s = np.mod(start, TWO_PI)
+    e = s + np.clip(width, 0, TWO_PI)
+    out = np.full(n_groups, np.nan)
+    if len(group) == 0:
+        return out
+    o = np.lexsort((s, group))
+    g, s, e = group[o], s[o], e[o]
+    first = np.r_[True, g[1:] != g[:-1]]
+    last = np.r_[g[1:] != g[:-1], True]
+    off = g * 10.0 * TWO_PI
+    runmax = np.maximum.accumulate(e + off) - off
+    prev = np.r_[0.0, runmax[:-1]]
+    # the arc before each slice starts: from the end of those before it; the first slice's arc
+    # comes round from where the group's last slice ends
+    end_of = np.zeros(n_groups)
+    end_of[g[last]] = runmax[last]
+    prev = np.where(first, end_of[g] - TWO_PI, prev)
+    gap = s - prev
+    best = np.full(n_groups, 0.0)
+    np.maximum.at(best, g, gap)
+    pick = (gap > tol) & (gap == best[g])
+    out[g[pick]] = np.mod(prev[pick] + 0.5 * gap[pick], TWO_PI)
+    return out
+
+
 def vertex_slices(
     u: np.ndarray, v: np.ndarray, prev: np.ndarray, nxt: np.ndarray, convex: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:

@@ -392,8 +392,28 @@ class Tracer:
         start, width = P.stab_slices(Or[g], Dr[g], T, cls, elem, eps)
         ok = width > 0
         uniq, grp = np.unique(ray[ok], return_inverse=True)
-        cov = P.slices_cover(grp.ravel(), start[ok], width[ok], len(uniq), tol=Tolerances(self.eps).fan_gap)
+        grp = grp.ravel()
+        cov = P.slices_cover(grp, start[ok], width[ok], len(uniq), tol=Tolerances(self.eps).fan_gap)
         out[uniq[cov]] = True
+        # a fan left open whose free arc leads into a slit: moved 3 eps into the middle of that
+        # arc, the ray is blocked outright (by a face more than eps past its edge), so the edges
+        # on either side of the gap lie within eps and 2 eps of the ray (two blockers' edges
+        # seen side by side, such as a lid's and a wall's behind it): the eps around them closes
+        # the gap. The moved ray starts 3 eps on, past what lies beside its moved start.
+        open_ = np.flatnonzero(~cov)
+        if open_.size:
+            mid = P.widest_gap(grp, start[ok], width[ok], len(uniq))[open_]
+            r = uniq[open_]
+            ax, ay = U.orthonormal_axes(U.normalize(G.take_rows(D, r)))
+            off = (3.0 * eps) * (np.cos(mid)[:, None] * ax + np.sin(mid)[:, None] * ay)
+            Os, Ds = G.take_rows(O, r) + off, G.take_rows(D, r)
+            ign = None if ignore is None else ignore[r]
+            t0 = tmin[r] + 3.0 * eps
+            tr = self.trace(Os, Ds, t0, tmax[r], ignore=ign, group=group)
+            slit = tr.solid_face >= 0
+            if group is None:
+                slit |= self.sheet_blocked(Os, Ds, tr, t0, tmax[r], ignore=ign)
+            out[r[slit]] = True
         return out
 
     def faces_at(self, O, D, rays: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -113,7 +113,7 @@ OPEN = sorted((Path(__file__).parent / "data").glob("open_fuzz_scene_*.txt"))
 
 
 @pytest.mark.parametrize("path", OPEN, ids=[p.stem for p in OPEN])
-@pytest.mark.xfail(strict=True, reason="open: a wall 2e-4 rad off the sun under a lid (README, Known limits)")
+@pytest.mark.xfail(strict=True, reason="open: the file's header says how it fails (README, Known limits)")
 def test_open_fuzz_scenes(path):
     """Scenes the fuzzer found that are still wrong (their header says how): kept so that the
     next change is judged on them; each must fail until it is fixed (then it moves to the

@@ -94,6 +94,21 @@ def test_vertex_slices_cover_full_circle():
     assert np.all(w <= 1e-9) or not P.slices_cover(np.zeros(len(v), int), s, w, 1)[0]
 
 
+def test_widest_gap_is_the_middle_of_the_widest_uncovered_arc():
+    """Per group: the middle of the widest arc its slices leave free, across 0 too; nan when
+    the slices cover the circle."""
+    tau = 2 * np.pi
+    g = np.array([0, 0, 1, 1, 2, 2, 3])
+    s = np.array([0.0, np.pi + 0.2, 0.5, 3.0, 1.0, 1.0 + np.pi, 2.0])
+    w = np.array([np.pi, np.pi - 0.2, 2.0, 3.0, np.pi, np.pi, 0.5])
+    mid = P.widest_gap(g, s, w, 4)
+    # group 0: free (pi, pi + 0.2); group 1: free (6, 2 pi + 0.5), the wider of two, across 0
+    assert np.isclose(mid[0], np.pi + 0.1)
+    assert np.isclose(np.mod(mid[1] - (6.0 + (tau + 0.5 - 6.0) / 2), tau), 0.0, atol=1e-12)
+    assert np.isnan(mid[2])
+    assert np.isclose(mid[3], np.mod(2.5 + (tau - 0.5) / 2, tau))
+
+
 def test_variety_dimension():
     d = np.array([0.0, 0, 1])
     sun = P.direction_equations(d)
