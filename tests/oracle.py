@@ -259,8 +259,12 @@ class Blockers:
         h = self.hits(np.concatenate([Si + o for o in offs]), np.tile(Di, (k, 1)), np.tile(tmax[idx], k),
                       tmin, pl, own).reshape(k, len(idx))
         changed = (h != ref[idx]).any(0)
+        out[idx[changed]] = -1
         # a ring of directions misses cells of nudges narrower than its spacing (a slit between
-        # two blockers' edges seen side by side): one nudge into every cell as well
+        # two blockers' edges seen side by side): where the ring changed nothing, one nudge into
+        # every cell as well
+        keep = np.flatnonzero(~changed)
+        idx, Si, Di, ax, ay = idx[keep], Si[keep], Di[keep], ax[keep], ay[keep]
         pl_i = None if planes is None else (planes[0][idx], planes[1][idx])
         own_i = None if own_source is None else own_source[idx]
         cr, cx, cy = self.cell_nudges(Si, Di, ax, ay, tmax[idx], tmin, shift, pl_i, own_i)
@@ -269,8 +273,7 @@ class Blockers:
             own = None if own_i is None else own_i[cr]
             hc = self.hits(Si[cr] + cx[:, None] * ax[cr] + cy[:, None] * ay[cr], Di[cr], tmax[idx][cr],
                            tmin, pl, own)
-            changed[cr[hc != ref[idx][cr]]] = True
-        out[idx[changed]] = -1
+            out[idx[np.unique(cr[hc != ref[idx][cr]])]] = -1
         return out
 
     def cell_nudges(self, S, D, ax, ay, tmax, tmin, shift, planes=None, own_source=None):
@@ -309,6 +312,12 @@ class Blockers:
         ray = np.concatenate(rows_r)
         A = np.concatenate(rows_a)
         B = np.concatenate(rows_b)
+        # an edge shared by two polygons is one curve: once per ray, its ends in a fixed order
+        swap = (A[:, 0] > B[:, 0]) | ((A[:, 0] == B[:, 0]) & (A[:, 1] > B[:, 1]))
+        A, B = np.where(swap[:, None], B, A), np.where(swap[:, None], A, B)
+        _, first = np.unique(np.column_stack([ray, A, B]), axis=0, return_index=True)
+        first = np.sort(first)
+        ray, A, B = ray[first], A[first], B[first]
         o = np.argsort(ray, kind="stable")
         ray, A, B = ray[o], A[o], B[o]
         Dl = B - A
