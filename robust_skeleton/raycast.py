@@ -352,12 +352,23 @@ class Tracer:
         triangle within eps of each event's point is gathered (whatever the topology: soups,
         T-junctions and contacts included); each one's slice, the directions in which moving the
         ray sideways would make it pass through that triangle, is taken seen along the ray, and
-        the ray is blocked when the slices of all of its events together close the full circle.
-        Returns a bool per ray."""
+        the ray is blocked when the slices of all of its events together close the full circle,
+        or when the fan's free arc leads into a slit (:meth:`slit_blocked`). Returns a bool per
+        ray."""
+        out, r, mid = self.fan(O, D, gray, gt, tmin, tmax, ignore, group)
+        out[r[self.slit_blocked(O, D, r, mid, tmin, tmax, ignore, group)]] = True
+        return out
+
+    def fan(self, O, D, gray, gt, tmin, tmax, ignore=None, group=None):
+        """The blocker fan of :meth:`fan_blocked` without its slit test: a bool per ray (its
+        slices close the circle, or a face blocks it outright at an event), and the rays left
+        open with the middle of the widest free arc of each (in the frame of
+        ``U.orthonormal_axes`` of the ray's direction)."""
         r = len(O)
         out = np.zeros(r, bool)
+        z = np.zeros(0, dtype=np.int64)
         if len(gray) == 0:
-            return out
+            return out, z, np.zeros(0)
         eps = self.eps
         tmin = np.broadcast_to(np.asarray(tmin, dtype=np.float64), (r,))
         tmax = np.broadcast_to(np.asarray(tmax, dtype=np.float64), (r,))
@@ -395,26 +406,32 @@ class Tracer:
         grp = grp.ravel()
         cov = P.slices_cover(grp, start[ok], width[ok], len(uniq), tol=Tolerances(self.eps).fan_gap)
         out[uniq[cov]] = True
-        # a fan left open whose free arc leads into a slit: moved 3 eps into the middle of that
-        # arc, the ray is blocked outright (by a face more than eps past its edge), so the edges
-        # on either side of the gap lie within eps and 2 eps of the ray (two blockers' edges
-        # seen side by side, such as a lid's and a wall's behind it): the eps around them closes
-        # the gap. The moved ray starts 3 eps on, past what lies beside its moved start.
-        open_ = np.flatnonzero(~cov)
-        if open_.size:
-            mid = P.widest_gap(grp, start[ok], width[ok], len(uniq))[open_]
-            r = uniq[open_]
-            ax, ay = U.orthonormal_axes(U.normalize(G.take_rows(D, r)))
-            off = (3.0 * eps) * (np.cos(mid)[:, None] * ax + np.sin(mid)[:, None] * ay)
-            Os, Ds = G.take_rows(O, r) + off, G.take_rows(D, r)
-            ign = None if ignore is None else ignore[r]
-            t0 = tmin[r] + 3.0 * eps
-            tr = self.trace(Os, Ds, t0, tmax[r], ignore=ign, group=group)
-            slit = tr.solid_face >= 0
-            if group is None:
-                slit |= self.sheet_blocked(Os, Ds, tr, t0, tmax[r], ignore=ign)
-            out[r[slit]] = True
-        return out
+        open_ = np.flatnonzero(~cov & ~out[uniq])
+        mid = P.widest_gap(grp, start[ok], width[ok], len(uniq))[open_]
+        return out, uniq[open_], mid
+
+    def slit_blocked(self, O, D, r, mid, tmin, tmax, ignore=None, group=None) -> np.ndarray:
+        """Of rays ``r`` that their fan leaves open (``mid``: the middle of its widest free arc),
+        those whose free arc leads into a slit: moved 3 eps into the middle of that arc, the ray
+        is blocked outright (by a face more than eps past its edge), so the edges on either side
+        of the gap lie within eps and 2 eps of the ray (two blockers' edges seen side by side,
+        such as a lid's and a wall's behind it), and the eps around them closes the gap. The
+        moved ray starts 3 eps on, past what lies beside its moved start. A bool per ray of r."""
+        if len(r) == 0:
+            return np.zeros(0, bool)
+        eps = self.eps
+        tmin = np.broadcast_to(np.asarray(tmin, dtype=np.float64), (len(O),))[r]
+        tmax = np.broadcast_to(np.asarray(tmax, dtype=np.float64), (len(O),))[r]
+        ax, ay = U.orthonormal_axes(U.normalize(G.take_rows(D, r)))
+        off = (3.0 * eps) * (np.cos(mid)[:, None] * ax + np.sin(mid)[:, None] * ay)
+        Os, Ds = G.take_rows(O, r) + off, G.take_rows(D, r)
+        ign = None if ignore is None else ignore[r]
+        t0 = tmin + 3.0 * eps
+        tr = self.trace(Os, Ds, t0, tmax, ignore=ign, group=group)
+        slit = tr.solid_face >= 0
+        if group is None:
+            slit |= self.sheet_blocked(Os, Ds, tr, t0, tmax, ignore=ign)
+        return slit
 
     def faces_at(self, O, D, rays: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Every face that the line of ray ``rays[i]`` meets within eps of its point at ``t[i]``:
