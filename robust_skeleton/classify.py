@@ -443,20 +443,20 @@ def classify_regions(scene, light, eps, tracer: Tracer, regions: Regions, verts,
     open_ = np.abs(sure_vote) <= n_ray * tol.graze_vote
     ev = open_[sr[er]]
     w = np.where(certain, 1.0, tol.graze_vote)
+
+    def vote():
+        return np.bincount(sr, weights=np.where(blocked, w, -w), minlength=n_reg)
+
     if not ev.any():
-        return np.bincount(sr, weights=np.where(blocked, w, -w), minlength=n_reg) <= 0
+        return vote() <= 0
     fb, r_open, mid = tracer.fan(P, D, er[ev], et[ev], eps, tmax, ignore=face)
     blocked |= fb
-    vote = np.bincount(sr, weights=np.where(blocked, w, -w), minlength=n_reg)
     # slits (Tracer.slit_blocked) can only add blocks: only regions that would be lit need them
     r_open = r_open[~blocked[r_open]]
-    ask = vote[sr[r_open]] <= 0
+    ask = vote()[sr[r_open]] <= 0
     r_open, mid = r_open[ask], mid[ask]
-    slit = r_open[tracer.slit_blocked(P, D, r_open, mid, eps, tmax, ignore=face)]
-    if slit.size:
-        blocked[slit] = True
-        vote = np.bincount(sr, weights=np.where(blocked, w, -w), minlength=n_reg)
-    return vote <= 0
+    blocked[r_open[tracer.slit_blocked(P, D, r_open, mid, eps, tmax, ignore=face)]] = True
+    return vote() <= 0
 
 
 def _shadow_events(light, eps, tracer: Tracer, P, face):
