@@ -101,12 +101,12 @@ def segment_cells_2d(
 GRID_M = np.int64(1 << 20)  # cell coordinate range per axis in packed 3-D grid keys
 
 
-def box_cells(
+def box_grid(
     lo: np.ndarray, hi: np.ndarray, per_item: int = 24
 ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
-    """A uniform 3-D grid for axis-aligned boxes (lo, hi): (item, packed cell key) per covered
-    cell, the cell size and the grid's base corner. The cell starts at twice the median box
-    extent and grows until about ``per_item`` cells per box suffice."""
+    """A uniform 3-D grid for axis-aligned boxes (lo, hi): each box's first and last cell index
+    per axis (il, ih, inclusive), the cell size and the grid's base corner. The cell starts at
+    twice the median box extent and grows until about ``per_item`` cells per box suffice."""
     ext = np.max(hi - lo, axis=1)
     h = max(2.0 * float(np.median(ext)), 1e-300)
     budget = per_item * len(lo) + 1000
@@ -118,8 +118,7 @@ def box_cells(
         if cnt.sum() <= budget and ih.max() < GRID_M:
             break
         h *= 1.6
-    item, key = cells_of(il, ih)
-    return item, key, h, base
+    return il, ih, h, base
 
 
 def level_cells(

@@ -22,50 +22,68 @@ class IElements:
     vert_face: np.ndarray  # (v,) the face pierced
 
 
-def _grid_pairs(tv: np.ndarray, ids: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
+def _grid_pairs(tv: np.ndarray, ids: np.ndarray, eps: float,
+                slabs: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Pairs of triangles whose boxes (grown by eps) overlap, each once (a < b, sorted). A pair
     is kept in one cell of the grid only, the one holding the lower corner of the two boxes'
-    overlap, so that no pass over all pairs is needed to deduplicate them."""
+    overlap, so that no pass over all pairs is needed to deduplicate them. The grid is cut into
+    ``slabs`` slabs of cells along x (default: one per thread for large scenes), swept side by
+    side: every cell, and so every pair, is one slab's."""
     T = tv[ids]
     lo = np.minimum(np.minimum(T[:, 0], T[:, 1]), T[:, 2]) - eps
     hi = np.maximum(np.maximum(T[:, 0], T[:, 1]), T[:, 2]) + eps
-    item, key, h, base = U.box_cells(lo, hi)
-    first = np.floor((lo - base) / h).astype(np.int64)  # each box's lowest cell
+    first, last, _, _ = U.box_grid(lo, hi)  # each box's lowest and highest cell
     lo_ax, hi_ax = np.ascontiguousarray(lo.T), np.ascontiguousarray(hi.T)
     first_ax = np.ascontiguousarray(first.T)
-    out = []
-    for a, b, k in _x_overlaps_in_cells(key, item, lo_ax[0], hi_ax[0], first_ax[0]):
-        for ax in (1, 2):  # the boxes overlap on y and z too (1-D gathers, survivors only)
-            ok = (lo_ax[ax][a] <= hi_ax[ax][b]) & (lo_ax[ax][b] <= hi_ax[ax][a])
-            a, b, k = a[ok], b[ok], k[ok]
-        home = np.maximum(first_ax[0][a], first_ax[0][b]) * U.GRID_M
-        home = (home + np.maximum(first_ax[1][a], first_ax[1][b])) * U.GRID_M
-        home += np.maximum(first_ax[2][a], first_ax[2][b])
-        keep = home == k
-        a, b = a[keep], b[keep]
-        out.append(np.minimum(a, b) * len(ids) + np.maximum(a, b))
-    if not out:
+    # the rank of every bound among all lo values on x (shared by the slabs' sweeps)
+    s_lo = np.sort(lo_ax[0])
+    lo_rank = np.searchsorted(s_lo, lo_ax[0], side="left")
+    hi_rank = np.searchsorted(s_lo, hi_ax[0], side="right") - 1  # the last rank with lo <= hi
+    k = slabs if slabs is not None else (U.n_threads() if len(ids) > 50_000 else 1)
+    cuts = np.unique(np.quantile(first_ax[0], np.linspace(0.0, 1.0, k + 1)[1:-1]).astype(np.int64))
+    bounds = np.r_[np.iinfo(np.int64).min, cuts, np.iinfo(np.int64).max]
+
+    def slab(j):
+        xa, xb = bounds[j], bounds[j + 1]  # the cells xa <= x < xb
+        sel = np.flatnonzero((first_ax[0] < xb) & (last[:, 0] >= xa))
+        il, ih = first[sel], last[sel]
+        il[:, 0] = np.maximum(il[:, 0], xa)
+        ih[:, 0] = np.minimum(ih[:, 0], xb - 1)
+        it, key = U.cells_of(il, ih)
+        out = []
+        for a, b, c in _x_overlaps_in_cells(key, sel[it], lo_rank, hi_rank, first_ax[0]):
+            for ax in (1, 2):  # the boxes overlap on y and z too (1-D gathers, survivors only)
+                ok = (lo_ax[ax][a] <= hi_ax[ax][b]) & (lo_ax[ax][b] <= hi_ax[ax][a])
+                a, b, c = a[ok], b[ok], c[ok]
+            home = np.maximum(first_ax[0][a], first_ax[0][b]) * U.GRID_M
+            home = (home + np.maximum(first_ax[1][a], first_ax[1][b])) * U.GRID_M
+            home += np.maximum(first_ax[2][a], first_ax[2][b])
+            keep = home == c
+            a, b = a[keep], b[keep]
+            out.append(np.minimum(a, b) * len(ids) + np.maximum(a, b))
+        return np.concatenate(out) if out else np.zeros(0, np.int64)
+
+    pk = np.concatenate(U.parallel_map(slab, range(len(bounds) - 1)))
+    if not pk.size:
         return ids[:0], ids[:0]
-    pk = np.sort(np.concatenate(out))
+    pk = np.sort(pk)
     return ids[pk // len(ids)], ids[pk % len(ids)]
 
 
-def _x_overlaps_in_cells(key: np.ndarray, item: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+def _x_overlaps_in_cells(key: np.ndarray, item: np.ndarray, lo_rank: np.ndarray, hi_rank: np.ndarray,
                          first: np.ndarray, max_pairs: int = 4_000_000):
     """Pairs (a, b, cell key) of the items listed in one cell (once each) whose intervals
     [lo, hi] overlap, in chunks of about ``max_pairs``: a sweep in each cell, its items sorted
     by lo, so that only pairs overlapping on this axis are ever made. Bounds are compared
-    through their ranks among all lo values (integers: exact, whatever the coordinates). Two
-    items that both begin in an earlier cell on this axis (``first``: each item's first cell
-    index on it) are not paired there: that cell is not their overlap's home."""
+    through their ranks among all lo values (``lo_rank``, and ``hi_rank``: the last rank whose
+    lo is at most the item's hi; integers: exact, whatever the coordinates). Two items that both
+    begin in an earlier cell on this axis (``first``: each item's first cell index on it) are
+    not paired there: that cell is not their overlap's home."""
     if key.size == 0:
         return
-    s_lo = np.sort(lo)
-    lo_rank = np.searchsorted(s_lo, lo, side="left")
-    hi_rank = np.searchsorted(s_lo, hi, side="right") - 1  # the last rank with lo <= hi
     cells, gid = np.unique(key, return_inverse=True)
     gid = gid.ravel()
-    m = np.int64(len(lo) + 1)
+    m = np.int64(len(lo_rank) + 1)
     comp = gid.astype(np.int64) * m + lo_rank[item]
     o = np.argsort(comp, kind="stable")
     comp, it = comp[o], item[o]

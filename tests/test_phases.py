@@ -466,11 +466,27 @@ def test_unique_rows_is_numpy_unique():
         assert np.array_equal(u, u2) and np.array_equal(inv, inv2.reshape(-1))
 
 
+def test_unique_small_is_numpy_unique():
+    """grouping.unique_small (the tracer's vertex list, the blocker fan's rays) gives np.unique's
+    values and inverse for small non-negative integers: repeats, gaps, one value, none."""
+    from robust_skeleton.grouping import unique_small
+
+    rng = np.random.default_rng(6)
+    cases = [rng.integers(0, int(rng.integers(1, 60)), int(rng.integers(0, 300))) for _ in range(40)]
+    cases += [np.zeros(0, np.int64), np.full(7, 4)]
+    for x in cases:
+        n = int(x.max()) + 1 + int(rng.integers(0, 5)) if x.size else 3
+        u, inv = unique_small(x, n)
+        u2, inv2 = np.unique(x, return_inverse=True)
+        assert np.array_equal(u, u2) and np.array_equal(inv, inv2.reshape(-1))
+
+
 def test_grid_pairs_are_every_overlapping_box_pair():
     """The intersections' broad phase (a sweep along x in each grid cell, pairs kept in their
     overlap's home cell) yields every pair of triangles whose eps-grown boxes overlap, once:
     brute force over all pairs, on triangles snapped to a coarse lattice so that boxes touch
-    exactly, share bounds and start in the same cells."""
+    exactly, share bounds and start in the same cells; with the grid swept in one slab or in
+    several along x (one per thread on large scenes)."""
     from robust_skeleton.intersections import _grid_pairs
 
     rng = np.random.default_rng(3)
@@ -480,11 +496,12 @@ def test_grid_pairs_are_every_overlapping_box_pair():
         tv = base + np.round(rng.uniform(0, 1.0, (n, 3, 3)) * 4) / 4 * (0.2 + trial * 0.3)
         ids = np.arange(n)
         eps = 0.0 if trial % 2 else 1e-3
-        a, b = _grid_pairs(tv, ids, eps)
         lo, hi = tv.min(1) - eps, tv.max(1) + eps
         ov = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
         i, j = np.nonzero(np.triu(ov, 1))
-        assert np.array_equal(a, i) and np.array_equal(b, j), trial
+        for slabs in (1, 2, 3, 7):  # the grid cut into slabs along x, swept one by one
+            a, b = _grid_pairs(tv, ids, eps, slabs=slabs)
+            assert np.array_equal(a, i) and np.array_equal(b, j), (trial, slabs)
 
 
 def test_threads_give_the_same_result(monkeypatch):
