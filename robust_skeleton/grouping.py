@@ -232,6 +232,15 @@ def range_pairs(first: np.ndarray, count: np.ndarray, max_pairs: int = 4_000_000
         yield np.repeat(np.arange(lo, hi), c), np.repeat(first[lo:hi], c) + ragged_arange(c)
 
 
+def unique_small(x: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(x, return_inverse=True)`` for integers 0 <= x < n, by a mask of n flags
+    instead of a sort (for x that covers much of 0..n-1: a mesh's corner vertices)."""
+    seen = np.zeros(n, bool)
+    seen[x] = True
+    rank = np.cumsum(seen, dtype=np.int64) - 1
+    return np.flatnonzero(seen), rank[x]
+
+
 def unique_pairs(i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if i.size == 0:
         return i.astype(np.int64), j.astype(np.int64)

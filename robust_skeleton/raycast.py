@@ -105,7 +105,7 @@ class Tracer:
             self._emb = rtcs.EmbreeScene(robust=True)
             # indexed: each vertex is handed over once (the same float32 corners as the
             # triangles' own, and embreex copies a vertex list about twice as fast)
-            used, idx = np.unique(scene.corner_verts[tris[self.tri_ids]], return_inverse=True)
+            used, idx = G.unique_small(scene.corner_verts[tris[self.tri_ids]], len(scene.vertices))
             verts = (scene.vertices[used] - self.center).astype(np.float32)
             TriangleMesh(self._emb, verts, idx.reshape(-1, 3).astype(np.int32))
             # the first query builds the BVH: here, before any batch is split across threads
@@ -402,8 +402,7 @@ class Tracer:
         ray, T, cls, elem = ray[g], T[g], cls[g], elem[g]
         start, width = P.stab_slices(Or[g], Dr[g], T, cls, elem, eps)
         ok = width > 0
-        uniq, grp = np.unique(ray[ok], return_inverse=True)
-        grp = grp.ravel()
+        uniq, grp = G.unique_small(ray[ok], r)
         cov = P.slices_cover(grp, start[ok], width[ok], len(uniq), tol=Tolerances(self.eps).fan_gap)
         out[uniq[cov]] = True
         open_ = np.flatnonzero(~cov & ~out[uniq])

@@ -99,7 +99,9 @@ class Scene:
 
     @cached_property
     def bbox(self) -> np.ndarray:
-        used = self.vertices[np.unique(self.corner_verts)]
+        seen = np.zeros(len(self.vertices), bool)
+        seen[self.corner_verts] = True
+        used = self.vertices[seen]
         return np.stack([used.min(0), used.max(0)])
 
     @cached_property
