@@ -150,10 +150,7 @@ class Arrangement:
         sc = self.scene
         k = sc.face_sizes[faces]
         c = sc.face_offsets[faces].repeat(k) + G.ragged_arange(k)
-        lo = np.full((sc.n_faces, 2), np.inf)
-        hi = np.full((sc.n_faces, 2), -np.inf)
-        np.minimum.at(lo, sc.corner_face[c], self.c2d[c])
-        np.maximum.at(hi, sc.corner_face[c], self.c2d[c])
+        lo, hi = G.group_box(sc.corner_face[c], self.c2d[c], sc.n_faces)
         m = Tolerances(self.eps).clip_margin
         return lo - m, hi + m
 

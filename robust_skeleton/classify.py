@@ -154,12 +154,18 @@ def smooth_edges(scene, eps: float, sides, segs) -> np.ndarray:
     # region edge shows. The segment may lie inside the edge, hold the edge (a segment along two
     # collinear edges of a face, at a T-vertex), or overlap one end of it.
     m = Tolerances(eps).merge_points
+    pad = m * (1 + 1e-9)
     k = scene.face_sizes[segs.face]
     for sl in G.weight_chunks(k):  # every segment against every edge of its face
         rs = np.repeat(np.arange(sl.start, sl.stop), k[sl])
         c = scene.face_offsets[segs.face[rs]] + G.ragged_arange(k[sl])
         a, b = V[scene.corner_verts[c]], V[scene.corner_verts[scene.corner_next[c]]]
         s0, s1 = segs.p0[rs], segs.p1[rs]
+        # boxes farther apart than m on an axis (with a margin for rounding): no point of one
+        # lies within m of the other
+        near = np.all((np.minimum(s0, s1) <= np.maximum(a, b) + pad)
+                      & (np.minimum(a, b) <= np.maximum(s0, s1) + pad), axis=1)
+        c, a, b, s0, s1 = c[near], a[near], b[near], s0[near], s1[near]
         pts = (s0, s1, a, b)
         on = (G.point_segment_distance(s0, a, b)[0] <= m, G.point_segment_distance(s1, a, b)[0] <= m,
               G.point_segment_distance(a, s0, s1)[0] <= m, G.point_segment_distance(b, s0, s1)[0] <= m)

@@ -241,6 +241,20 @@ def unique_small(x: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     return np.flatnonzero(seen), rank[x]
 
 
+def group_box(group: np.ndarray, pts: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per group 0..n-1, the low and high corners of its points' box (inf / -inf when it has
+    none): ``np.minimum.at`` / ``np.maximum.at`` one column at a time (numpy's fast 1-D path;
+    on (k, 2) rows they run several times slower)."""
+    d = pts.shape[1]
+    lo = np.full((d, n), np.inf)
+    hi = np.full((d, n), -np.inf)
+    for a in range(d):
+        col = np.ascontiguousarray(pts[:, a])
+        np.minimum.at(lo[a], group, col)
+        np.maximum.at(hi[a], group, col)
+    return lo.T.copy(), hi.T.copy()
+
+
 def unique_pairs(i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if i.size == 0:
         return i.astype(np.int64), j.astype(np.int64)

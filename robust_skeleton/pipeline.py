@@ -272,10 +272,7 @@ def _near_segments(face, xy, sf, q0, q1, tol) -> np.ndarray:
     nf = int(max(face.max(), sf.max())) + 1
     # the grid of a face covers its points (grown by 2 tol), and sees the part of each segment
     # in that box only (a shadow may run far past its face): the part within tol of a point
-    lo = np.full((nf, 2), np.inf)
-    hi = np.full((nf, 2), -np.inf)
-    np.minimum.at(lo, face, xy)
-    np.maximum.at(hi, face, xy)
+    lo, hi = G.group_box(face, xy, nf)
     lo -= 2 * tol
     hi += 2 * tol
     g0, g1, alive = U.clip_segments_2d(q0, q1, lo[sf], hi[sf])
