@@ -255,6 +255,14 @@ def group_box(group: np.ndarray, pts: np.ndarray, n: int) -> tuple[np.ndarray, n
     return lo.T.copy(), hi.T.copy()
 
 
+def in_sorted(x: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    """``np.isin(x, keys)`` for sorted ``keys``, by binary search (no sort of x)."""
+    if not len(keys):
+        return np.zeros(len(x), bool)
+    j = np.minimum(np.searchsorted(keys, x), len(keys) - 1)
+    return keys[j] == x
+
+
 def unique_pairs(i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if i.size == 0:
         return i.astype(np.int64), j.astype(np.int64)

@@ -194,7 +194,7 @@ def _pieces(scene: Scene, lights: list, eps: float, timer, validate_nodes: bool 
             def step(k):  # each step's flags are its own: the steps run side by side
                 timer.report("classify", k, len(lights))
                 return _classify_step(scene, lights[k], eps, tracer, regions, verts, arr,
-                                      sides_l[k], segs_l[k], shared, on_light[k], areas)
+                                      sides_l[k], segs_l[k], shared, on_light[k])
 
             for k, (lit_k, nf, nc) in enumerate(U.parallel_map(step, range(len(lights)))):
                 lit[:, k] = lit_k
@@ -237,6 +237,9 @@ class _Shared:
     width: np.ndarray
     on_pieces: tuple = ()  # classify.edge_intervals of the pieces on two-face welded edges
     on_faces: tuple = ()  # the same of the whole input faces
+    by_area: np.ndarray = None  # the pieces by area, largest first (ties: lower index first)
+    area_rank: np.ndarray = None  # each piece's place in by_area
+    length: np.ndarray = None  # each shared edge's length
 
 
 def _shared_edges(scene, regions, verts, arr, areas) -> _Shared:
@@ -259,8 +262,12 @@ def _shared_edges(scene, regions, verts, arr, areas) -> _Shared:
     man = manifold_edges(scene)
     faces = Regions(np.arange(scene.n_faces), scene.face_offsets, scene.corner_verts,
                     np.full(scene.n_faces, -1))
+    by_area = np.argsort(-areas, kind="stable")
+    area_rank = np.empty(len(by_area), np.int64)
+    area_rank[by_area] = np.arange(len(by_area))
     return _Shared(rid[i], rid[j], key[i], xy[i], xy[nxt[i]], 2 * areas / np.maximum(perim, 1e-300),
-                   edge_intervals(scene, regions, verts, man), edge_intervals(scene, faces, verts, man))
+                   edge_intervals(scene, regions, verts, man), edge_intervals(scene, faces, verts, man),
+                   by_area, area_rank, U.norm(xy[nxt[i]] - xy[i]))
 
 
 def _near_segments(face, xy, sf, q0, q1, tol) -> np.ndarray:
@@ -328,7 +335,7 @@ def _sub_edges_per_light(src, kept, member, n_union, n_faces, verts) -> list:
 
 
 def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, shared: _Shared,
-                   on_keys, areas):
+                   on_keys):
     """Lit flags of the overlay's pieces under one light of several, classifying each of the
     light's own cells once. The state changes only across the light's segments, so:
     - a face that receives none of them is classified once, as a whole;
@@ -346,7 +353,7 @@ def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, 
     has[sf] = True
     own_mask = has[regions.face]
     tol = 2 * Tolerances(eps).merge_points
-    on = np.isin(shared.key, on_keys)
+    on = G.in_sorted(shared.key, on_keys)  # on_keys: sorted (np.unique)
     cand = np.flatnonzero(own_mask[shared.ra] & ~on)
     # the edges' ends, each (face, vertex) once
     nv = verts.n + 1
@@ -371,7 +378,7 @@ def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, 
     thin = np.bincount(cell, weights=shared.width[own] > tol, minlength=n_cells) == 0
     e_in = np.flatnonzero(own_mask[shared.ra])
     ca, cb = cell_of[shared.ra[e_in]], cell_of[shared.rb[e_in]]
-    L = U.norm(shared.q[e_in] - shared.p[e_in]) * np.where(on[e_in], 1e-3, 1.0)
+    L = shared.length[e_in] * np.where(on[e_in], 1e-3, 1.0)
     src_all, dst_all, w_all = np.r_[ca, cb], np.r_[cb, ca], np.r_[L, L]
     ok = (src_all != dst_all) & thin[src_all]
     src_all, dst_all, w_all = src_all[ok], dst_all[ok], w_all[ok]
@@ -393,8 +400,10 @@ def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, 
             break
         stand = nxt
     solo = np.flatnonzero(donor < 0)  # the cells classified by rays
-    o = np.lexsort((-areas[own], cell))
-    rep = own[o[G.group_starts(cell[o])]]  # the largest piece of each cell
+    # the largest piece of each cell (the first in the study's order by area, largest first)
+    first_rank = np.full(n_cells, len(shared.by_area))
+    np.minimum.at(first_rank, cell, shared.area_rank[own])
+    rep = shared.by_area[first_rank]
     whole = np.unique(regions.face[~own_mask])
     corners, k = G.csr_gather(scene.face_offsets, whole)
     whole_vids = scene.corner_verts[corners]
