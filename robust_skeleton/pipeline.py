@@ -227,7 +227,8 @@ def _pieces(scene: Scene, lights: list, eps: float, timer, validate_nodes: bool 
 class _Shared:
     """The edges that two pieces of one face share (light-independent: made once per study):
     the two pieces, the edge's key (face, lower vertex id, higher vertex id), its end points in
-    the face's frame; and each piece's mean width (2 area / perimeter)."""
+    the face's frame (p at the lower vertex id, q at the higher); and each piece's mean width
+    (2 area / perimeter)."""
 
     ra: np.ndarray
     rb: np.ndarray
@@ -265,9 +266,13 @@ def _shared_edges(scene, regions, verts, arr, areas) -> _Shared:
     by_area = np.argsort(-areas, kind="stable")
     area_rank = np.empty(len(by_area), np.int64)
     area_rank[by_area] = np.arange(len(by_area))
-    return _Shared(rid[i], rid[j], key[i], xy[i], xy[nxt[i]], 2 * areas / np.maximum(perim, 1e-300),
+    # the ends in the key's order: p at the lower vertex id, q at the higher (each step looks up
+    # the ends by (face, vertex), taken from the key)
+    up = (u[i] < v[i])[:, None]
+    p, q = np.where(up, xy[i], xy[nxt[i]]), np.where(up, xy[nxt[i]], xy[i])
+    return _Shared(rid[i], rid[j], key[i], p, q, 2 * areas / np.maximum(perim, 1e-300),
                    edge_intervals(scene, regions, verts, man), edge_intervals(scene, faces, verts, man),
-                   by_area, area_rank, U.norm(xy[nxt[i]] - xy[i]))
+                   by_area, area_rank, U.norm(q - p))
 
 
 def _near_segments(face, xy, sf, q0, q1, tol) -> np.ndarray:

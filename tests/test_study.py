@@ -327,3 +327,35 @@ def test_city_block_day_is_exact():
         n, bad, where = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, st.step(t),
                                       ("sun", suns[t].direction), n_per_face=2, seed=t)
         assert n > 14000 and bad == 0, (t, n, bad, sorted(set(st.source_face[where].tolist())))
+
+
+def test_shared_edge_ends_follow_their_keys(monkeypatch):
+    """The overlay's shared edges (pipeline._Shared) give each end's position in the order of
+    the edge's key (lower vertex id first): each step finds the ends near its segments by
+    (face, vertex), so every edge with one end vertex must give it the same position (on
+    d27c527, which paired the lower id with the half-edge's start, half the ends of a city
+    block's overlay had the other end's position, metres away)."""
+    from robust_skeleton import pipeline
+
+    from .scenes import city_block
+
+    seen = []
+    step = pipeline._classify_step
+
+    def spy(scene, light, eps, tracer, regions, verts, arr, sides, segs, shared, on_keys):
+        seen.append((shared, verts.n + 1))
+        return step(scene, light, eps, tracer, regions, verts, arr, sides, segs, shared, on_keys)
+
+    monkeypatch.setattr(pipeline, "_classify_step", spy)
+    V, F = city_block(4, 4)
+    times, _ = study_times(dt.date(2027, 3, 21), dt.time(9), dt.time(15), 180, 0.0)
+    suns = [Sun(tuple(sun_direction(t, 51.5, -0.13))) for t in times]
+    sun_study(Scene.from_polygons(V, F), suns, [1.0] * len(suns))
+    shared, nv = seen[0]
+    assert len(shared.key) > 500
+    ends = np.r_[shared.key // nv, shared.key // (nv * nv) * nv + shared.key % nv]
+    xy = np.r_[shared.p, shared.q]
+    o = np.lexsort((xy[:, 1], xy[:, 0], ends))
+    same = ends[o][1:] == ends[o][:-1]
+    assert same.sum() > 300
+    assert np.abs(xy[o][1:] - xy[o][:-1])[same].max() < 1e-12
