@@ -350,8 +350,10 @@ def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, 
       segment, or was snapped beside it, joins nothing: more cells, never fewer); each cell is
       classified by its largest piece;
     - a cell of pieces thinner than that tolerance (slivers between the segment and another
-      light's segment a few eps away: any state is right within eps, and their rays all graze)
-      takes the state of the cell across its longest edge that is not on the segment.
+      light's segment a few eps away: any state is right within eps, and their rays all graze;
+      or between two other lights' lines) takes the state of the cell across its longest edge
+      that is not on the segment, through a chain of slivers if need be; across an edge on the
+      segment only when all its edges are.
     Neighbour pairs for the classifier's cross-checks are the pieces' pairs, mapped to cells."""
     sf, q0, q1 = segments_2d(scene, segs, eps)
     has = np.zeros(scene.n_faces, bool)
@@ -383,9 +385,16 @@ def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, 
     thin = np.bincount(cell, weights=shared.width[own] > tol, minlength=n_cells) == 0
     e_in = np.flatnonzero(own_mask[shared.ra])
     ca, cb = cell_of[shared.ra[e_in]], cell_of[shared.rb[e_in]]
-    L = shared.length[e_in] * np.where(on[e_in], 1e-3, 1.0)
+    L = shared.length[e_in]
     src_all, dst_all, w_all = np.r_[ca, cb], np.r_[cb, ca], np.r_[L, L]
+    on_all = np.r_[on[e_in], on[e_in]]
     ok = (src_all != dst_all) & thin[src_all]
+    # a sliver with an edge off the light's segments takes its state through such edges only,
+    # in whichever round a neighbour across one has a state (an edge on a segment, even to a
+    # cell with a state, crosses the boundary: between two other steps' lines 0.5 mm apart, a
+    # sliver took the shadow below a roof's shadow line for the lit wedge above it)
+    has_off = np.bincount(src_all[ok & ~on_all], minlength=n_cells) > 0
+    ok &= ~on_all | ~has_off[src_all]
     src_all, dst_all, w_all = src_all[ok], dst_all[ok], w_all[ok]
     donor = np.full(n_cells, -1)
     has_state = ~thin  # cells whose state is known once the solo cells are classified

@@ -359,3 +359,32 @@ def test_shared_edge_ends_follow_their_keys(monkeypatch):
     same = ends[o][1:] == ends[o][:-1]
     assert same.sum() > 300
     assert np.abs(xy[o][1:] - xy[o][:-1])[same].max() < 1e-12
+
+
+def test_sliver_between_two_steps_lines_takes_its_state_off_the_segment():
+    """The benchmark's city at 6 x 6 (bench/scenes.py), the 17-step day: on the west wall of a
+    block (face 213), two other steps' shadow lines 0.5 mm apart cut a lit wedge that touches
+    the 10:00 step's roof shadow line only at a 1 mm edge. Its neighbours off that line were
+    slivers too, so it took the shadow across the line in the first round (1 wrong sample of
+    7,952 on efcea58). Every piece of that face at 10:00, 400 oracle samples each."""
+    import importlib.util
+    import os
+    import types
+
+    path = os.path.join(os.path.dirname(__file__), "..", "bench", "scenes.py")
+    spec = importlib.util.spec_from_file_location("bench_scenes", path)
+    bench_scenes = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench_scenes)
+    sc = Scene(*bench_scenes.city(6, 6, 0))
+    times, hours = study_times(dt.date(2027, 3, 21), dt.time(8), dt.time(16), 30, 0.0)
+    suns = [Sun(tuple(sun_direction(t, 51.5, -0.13))) for t in times]
+    r = sun_study(sc, suns, hours).step(4)
+    sel = np.flatnonzero(r.source_face == 213)
+    cnt = np.diff(r.face_offsets)[sel]
+    corners = np.concatenate([np.arange(r.face_offsets[f], r.face_offsets[f + 1]) for f in sel])
+    wall = types.SimpleNamespace(vertices=r.vertices, face_offsets=np.r_[0, np.cumsum(cnt)],
+                                 corner_verts=r.corner_verts[corners], lit=r.lit[sel],
+                                 source_face=r.source_face[sel], eps=r.eps)
+    n, bad, _ = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, wall,
+                              ("sun", suns[4].direction), n_per_face=400, seed=4)
+    assert len(sel) > 30 and n > 7000 and bad == 0, (len(sel), n, bad)
