@@ -241,6 +241,7 @@ class _Shared:
     by_area: np.ndarray = None  # the pieces by area, largest first (ties: lower index first)
     area_rank: np.ndarray = None  # each piece's place in by_area
     length: np.ndarray = None  # each shared edge's length
+    folded: np.ndarray = None  # per piece: its outline folds back on itself (joins no cell)
 
 
 def _shared_edges(scene, regions, verts, arr, areas) -> _Shared:
@@ -263,6 +264,15 @@ def _shared_edges(scene, regions, verts, arr, areas) -> _Shared:
     man = manifold_edges(scene)
     faces = Regions(np.arange(scene.n_faces), scene.face_offsets, scene.corner_verts,
                     np.full(scene.n_faces, -1))
+    # pieces whose outline folds back on itself (a spike: two consecutive edges at more than
+    # about 179 degrees): where near-parallel segments of several steps meet, the overlay's
+    # cycles can fold, and such a piece may lie on both sides of a step's segment
+    prv = np.empty_like(nxt)
+    prv[nxt] = np.arange(len(nxt))
+    e_in, e_out = xy - xy[prv], xy[nxt] - xy
+    spike = (U.rowdot(e_in, e_out) < 0) & (np.abs(U.cross2(e_in, e_out))
+                                            <= 0.02 * U.norm(e_in) * U.norm(e_out))
+    folded = np.bincount(rid[spike], minlength=len(n)) > 0
     by_area = np.argsort(-areas, kind="stable")
     area_rank = np.empty(len(by_area), np.int64)
     area_rank[by_area] = np.arange(len(by_area))
@@ -272,7 +282,7 @@ def _shared_edges(scene, regions, verts, arr, areas) -> _Shared:
     p, q = np.where(up, xy[i], xy[nxt[i]]), np.where(up, xy[nxt[i]], xy[i])
     return _Shared(rid[i], rid[j], key[i], p, q, 2 * areas / np.maximum(perim, 1e-300),
                    edge_intervals(scene, regions, verts, man), edge_intervals(scene, faces, verts, man),
-                   by_area, area_rank, U.norm(q - p))
+                   by_area, area_rank, U.norm(q - p), folded)
 
 
 def _near_segments(face, xy, sf, q0, q1, tol) -> np.ndarray:
@@ -361,7 +371,8 @@ def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, 
     own_mask = has[regions.face]
     tol = 2 * Tolerances(eps).merge_points
     on = G.in_sorted(shared.key, on_keys)  # on_keys: sorted (np.unique)
-    cand = np.flatnonzero(own_mask[shared.ra] & ~on)
+    # a folded piece may straddle a segment: it joins no cell, and is classified on its own
+    cand = np.flatnonzero(own_mask[shared.ra] & ~on & ~shared.folded[shared.ra] & ~shared.folded[shared.rb])
     # the edges' ends, each (face, vertex) once
     nv = verts.n + 1
     ends = np.r_[shared.key[cand] // nv, shared.key[cand] // (nv * nv) * nv + shared.key[cand] % nv]

@@ -361,12 +361,10 @@ def test_shared_edge_ends_follow_their_keys(monkeypatch):
     assert np.abs(xy[o][1:] - xy[o][:-1])[same].max() < 1e-12
 
 
-def test_sliver_between_two_steps_lines_takes_its_state_off_the_segment():
-    """The benchmark's city at 6 x 6 (bench/scenes.py), the 17-step day: on the west wall of a
-    block (face 213), two other steps' shadow lines 0.5 mm apart cut a lit wedge that touches
-    the 10:00 step's roof shadow line only at a 1 mm edge. Its neighbours off that line were
-    slivers too, so it took the shadow across the line in the first round (1 wrong sample of
-    7,952 on efcea58). Every piece of that face at 10:00, 400 oracle samples each."""
+def _bench_city_day_on_face(nx: int, step: int, face: int, n_per_face: int, seed: int):
+    """The benchmark's city at nx x nx (bench/scenes.py), its 17-step day (21 March, 8:00 to
+    16:00 every 30 min, London): the pieces of one input face at one step, judged by the oracle
+    (n_per_face samples each). Returns (pieces, samples, wrong)."""
     import importlib.util
     import os
     import types
@@ -375,16 +373,39 @@ def test_sliver_between_two_steps_lines_takes_its_state_off_the_segment():
     spec = importlib.util.spec_from_file_location("bench_scenes", path)
     bench_scenes = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench_scenes)
-    sc = Scene(*bench_scenes.city(6, 6, 0))
+    sc = Scene(*bench_scenes.city(nx, nx, 0))
     times, hours = study_times(dt.date(2027, 3, 21), dt.time(8), dt.time(16), 30, 0.0)
     suns = [Sun(tuple(sun_direction(t, 51.5, -0.13))) for t in times]
-    r = sun_study(sc, suns, hours).step(4)
-    sel = np.flatnonzero(r.source_face == 213)
+    r = sun_study(sc, suns, hours).step(step)
+    sel = np.flatnonzero(r.source_face == face)
     cnt = np.diff(r.face_offsets)[sel]
     corners = np.concatenate([np.arange(r.face_offsets[f], r.face_offsets[f + 1]) for f in sel])
     wall = types.SimpleNamespace(vertices=r.vertices, face_offsets=np.r_[0, np.cumsum(cnt)],
                                  corner_verts=r.corner_verts[corners], lit=r.lit[sel],
                                  source_face=r.source_face[sel], eps=r.eps)
     n, bad, _ = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, wall,
-                              ("sun", suns[4].direction), n_per_face=400, seed=4)
-    assert len(sel) > 30 and n > 7000 and bad == 0, (len(sel), n, bad)
+                              ("sun", suns[step].direction), n_per_face=n_per_face, seed=seed)
+    return len(sel), n, bad
+
+
+def test_sliver_between_two_steps_lines_takes_its_state_off_the_segment():
+    """The 6 x 6 city's day: on the west wall of a block (face 213), two other steps' shadow
+    lines 0.5 mm apart cut a lit wedge that touches the 10:00 step's roof shadow line only at a
+    1 mm edge. Its neighbours off that line were slivers too, so it took the shadow across the
+    line in the first round (1 wrong sample of 7,952 on efcea58). Every piece of that face at
+    10:00, 400 oracle samples each."""
+    pieces, n, bad = _bench_city_day_on_face(6, 4, 213, 400, 4)
+    assert pieces > 30 and n > 7000 and bad == 0, (pieces, n, bad)
+
+
+def test_folded_overlay_piece_joins_no_cell():
+    """The 9 x 9 city's day: on a south wall (face 548) near-parallel lines of several steps
+    meet at a corner of the 13:30 step's shadow, and the overlay's cycle there folds back on
+    itself (a spike along one line); that piece lies on both sides of the step's segment, and
+    as one cell with its neighbours it joined the lit part of the wall to the shadowed part
+    (1,666 wrong samples of 2,449 on 33af714, whose shared edges' ends were right). A folded
+    piece joins no cell now and is classified on its own: its majority state is right, and the
+    part of it on the other side of the segment is not (17 wrong samples today; a known limit
+    of the overlay's split, README). Every piece of that face at 13:30, 50 oracle samples each."""
+    pieces, n, bad = _bench_city_day_on_face(9, 11, 548, 50, 1)
+    assert pieces > 40 and n > 2000 and bad < 50, (pieces, n, bad)
