@@ -422,47 +422,61 @@ def classify_regions(scene, light, eps, tracer: Tracer, regions: Regions, verts,
     """Lit flag per region, by a vote of shadow rays from points inside it. A ray is certain when
     it passes farther than eps from every surface it does not cross and starts farther than
     ``Tolerances.ray_start`` from its region's outline; the others are decided by the blocker
-    fan and count far less. Regions where no ray was certain get a second, denser set of
-    points, so that a region is not flagged by rays that all graze a boundary."""
+    fan and count far less. A region where no ray was certain and the fan's answers disagree
+    gets a second, denser set of points, so that it is not flagged by a few rays that graze a
+    boundary."""
     tol = Tolerances(eps)
+    n_reg = len(regions.face)
     sr, P, dist = sample_points(scene, regions, verts, arr, clearance=True)
-    face = regions.face[sr]
+    blocked, certain = _vote_rays(light, eps, tracer, sr, P, regions.face[sr], dist, n_reg)
+    sure = np.bincount(sr, weights=certain, minlength=n_reg) > 0
+    n_ray = np.bincount(sr, minlength=n_reg)
+    n_blk = np.bincount(sr, weights=blocked, minlength=n_reg)
+    split = ~sure & (n_blk < n_ray)
+    if split.any():
+        sr2, P2, d2 = sample_points(scene, regions, verts, arr, ranks=(0, 8), fracs=(0.2, 0.8),
+                                    only=split, clearance=True)
+        b2, c2 = _vote_rays(light, eps, tracer, sr2, P2, regions.face[sr2], d2, n_reg,
+                            _weights(sr, blocked, certain, n_reg, tol))
+        sr, blocked, certain = np.r_[sr, sr2], np.r_[blocked, b2], np.r_[certain, c2]
+    return _weights(sr, blocked, certain, n_reg, tol) <= 0
+
+
+def _weights(sr, blocked, certain, n_reg, tol) -> np.ndarray:
+    """Vote per region: certain rays count 1, the others graze_vote; blocked +, free -."""
+    w = np.where(certain, 1.0, tol.graze_vote)
+    return np.bincount(sr, weights=np.where(blocked, w, -w), minlength=n_reg)
+
+
+def _vote_rays(light, eps, tracer: Tracer, sr, P, face, dist, n_reg, prior=None):
+    """Blocked and certain flags of the vote rays from points P of regions sr. The blocker fan
+    decides the rays that graze, which count graze_vote each: only where the certain rays'
+    votes (with the region's ``prior`` votes) cancel, or there are none, can they change a
+    region's answer, so only there is it asked."""
+    tol = Tolerances(eps)
     D, tmax, blocked, certain, er, et = _shadow_events(light, eps, tracer, P, face)
     certain &= dist > tol.ray_start
-    n_reg = len(regions.face)
-    sure = np.bincount(sr, weights=certain, minlength=n_reg) > 0
-    if not sure.all():
-        sr2, P2, d2 = sample_points(scene, regions, verts, arr, ranks=(0, 8), fracs=(0.2, 0.8),
-                                    only=~sure, clearance=True)
-        f2 = regions.face[sr2]
-        D2, t2, b2, c2, er2, et2 = _shadow_events(light, eps, tracer, P2, f2)
-        c2 &= d2 > tol.ray_start
-        er = np.r_[er, er2 + len(sr)]
-        et = np.r_[et, et2]
-        sr, P, D, tmax, face = np.r_[sr, sr2], np.r_[P, P2], np.r_[D, D2], np.r_[tmax, t2], np.r_[face, f2]
-        blocked, certain = np.r_[blocked, b2], np.r_[certain, c2]
-    # the blocker fan decides the rays that graze, which count graze_vote each: only where the
-    # certain rays' votes cancel, or there are none, can they change a region's answer
     n_ray = np.bincount(sr, minlength=n_reg)
     sure_vote = np.bincount(sr, weights=np.where(certain, np.where(blocked, 1.0, -1.0), 0.0),
                             minlength=n_reg)
+    if prior is not None:
+        sure_vote = sure_vote + prior
     open_ = np.abs(sure_vote) <= n_ray * tol.graze_vote
     ev = open_[sr[er]]
-    w = np.where(certain, 1.0, tol.graze_vote)
-
-    def vote():
-        return np.bincount(sr, weights=np.where(blocked, w, -w), minlength=n_reg)
-
     if not ev.any():
-        return vote() <= 0
-    fb, r_open, mid = tracer.fan(P, D, er[ev], et[ev], eps, tmax, ignore=face)
+        return blocked, certain
+    fb, r_open, _mid = tracer.fan(P, D, er[ev], et[ev], eps, tmax, ignore=face)
     blocked |= fb
     # slits (Tracer.slit_blocked) can only add blocks: only regions that would be lit need them
-    r_open = r_open[~blocked[r_open]]
-    ask = vote()[sr[r_open]] <= 0
+    keep = ~blocked[r_open]
+    r_open, mid = r_open[keep], _mid[keep]
+    w = _weights(sr, blocked, certain, n_reg, tol)
+    if prior is not None:
+        w = w + prior
+    ask = w[sr[r_open]] <= 0
     r_open, mid = r_open[ask], mid[ask]
     blocked[r_open[tracer.slit_blocked(P, D, r_open, mid, eps, tmax, ignore=face)]] = True
-    return vote() <= 0
+    return blocked, certain
 
 
 def _shadow_events(light, eps, tracer: Tracer, P, face):
