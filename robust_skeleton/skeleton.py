@@ -139,11 +139,13 @@ def silhouette_edges(scene: Scene, light, eps: float, sides=None) -> tuple[np.nd
 # ----------------------------------------------------------------- apparent crossings
 class _ChartGrid:
     """All edges and i-edges seen from the light, rasterised once into a 2-D grid in direction
-    space (seed 6.2.1: the plane orthogonal to the sun; for a lamp, the six faces of a cube)."""
+    space (seed 6.2.1: the plane orthogonal to the sun; for a lamp, the six faces of a cube).
+    With ``near`` (the segments that will ask, as two (m,3) arrays), only the edges whose box
+    meets a cell that those segments touch are rasterised: the others share no cell with them."""
 
     M = np.int64(1 << 24)
 
-    def __init__(self, light, gp0, gp1, eps):
+    def __init__(self, light, gp0, gp1, eps, near=None):
         self.light, self.eps = light, eps
         cg, c0g, c1g, padg = light.chart_segments(gp0, gp1, eps)
         self.empty = cg.size == 0
@@ -155,12 +157,42 @@ class _ChartGrid:
         ext = float(np.max(span.max(0) - span.min(0)))
         self.h = max(med, ext / 4096, 1e-12)
         self.origin = span.min(0) - 1.0 * self.h
+        if near is not None:
+            keep = self._near_boxes(light, cg, c0g, c1g, padg, near, eps)
+            cg, padg = cg[keep], padg[keep]
+            c0g, c1g = (c0g[0][keep], c0g[1][keep]), (c1g[0][keep], c1g[1][keep])
         eg, ixg, iyg = U.segment_cells_2d(
             c0g[1], c1g[1], np.broadcast_to(self.origin, (len(cg), 2)), np.full(len(cg), self.h), padg
         )
         kg = (c0g[0][eg] * self.M + ixg) * self.M + iyg
         o = np.argsort(kg, kind="stable")
         self.kg, self.ig = kg[o], cg[eg][o]
+
+    def _near_boxes(self, light, cg, c0g, c1g, padg, near, eps) -> np.ndarray:
+        """Which chart pieces (cg, ...) have a box, grown by their pad, that meets a cell touched
+        by the segments ``near``: a summed-area table of those cells, on a grid k cells coarser
+        (at most about 2048 x 2048 per chart), so that a box costs four look-ups."""
+        cs, c0s, c1s, pads = light.chart_segments(near[0], near[1], eps)
+        if cs.size == 0:
+            return np.zeros(len(cg), bool)
+        es, ixs, iys = U.segment_cells_2d(
+            c0s[1], c1s[1], np.broadcast_to(self.origin, (len(cs), 2)), np.full(len(cs), self.h), pads
+        )
+        lo = np.floor((np.minimum(c0g[1], c1g[1]) - padg[:, None] - self.origin) / self.h).astype(np.int64)
+        hi = np.floor((np.maximum(c0g[1], c1g[1]) + padg[:, None] - self.origin) / self.h).astype(np.int64)
+        top = int(max(hi.max(), ixs.max(), iys.max())) + 1
+        k = max(1, -(-top // 2048))
+        w = top // k + 2
+        n_ch = int(max(c0g[0].max(), c0s[0].max())) + 1
+        mark = np.zeros((n_ch, w, w), np.int32)
+        mark[c0s[0][es], np.maximum(ixs, 0) // k + 1, np.maximum(iys, 0) // k + 1] = 1
+        sat = mark.cumsum(axis=1).cumsum(axis=2)
+        lo = np.maximum(lo, 0) // k + 1
+        hi = np.maximum(hi, 0) // k + 1
+        c = c0g[0]
+        cnt = sat[c, hi[:, 0], hi[:, 1]] - sat[c, lo[:, 0] - 1, hi[:, 1]] - sat[c, hi[:, 0], lo[:, 1] - 1] \
+            + sat[c, lo[:, 0] - 1, lo[:, 1] - 1]
+        return cnt > 0
 
     def candidates(self, p0, p1):
         """Pairs (segment index, grid edge index) that share a cell."""
@@ -186,7 +218,8 @@ def _crossings(scene, light, sil, gp0, gp1, gid, eps, chunk=4000):
     """Parameters along silhouette edges where any edge or i-edge crosses them as seen from the
     light (light + E + E nodes), including edges running along them within eps. Works through the
     silhouette edges in chunks to bound memory."""
-    grid = _ChartGrid(light, gp0, gp1, eps)
+    V, E = scene.vertices, scene.edges
+    grid = _ChartGrid(light, gp0, gp1, eps, near=(G.take_rows(V, E[sil, 0]), G.take_rows(V, E[sil, 1])))
     out = U.parallel_map(lambda i: _crossings_chunk(scene, light, grid, sil, gp0, gp1, gid, eps,
                                                     np.arange(i, min(i + chunk, len(sil)))),
                          range(0, max(len(sil), 1), chunk))

@@ -504,6 +504,34 @@ def test_grid_pairs_are_every_overlapping_box_pair():
             assert np.array_equal(a, i) and np.array_equal(b, j), (trial, slabs)
 
 
+def test_chart_grid_near_the_silhouettes_finds_the_same_crossing_candidates():
+    """The skeleton's chart grid rasterises only the edges whose box meets a cell that the
+    silhouette edges touch (a summed-area table of those cells): the candidates the silhouette
+    edges get are those of the grid of every edge, seen from a sun and from a lamp (six cube
+    charts), with edges snapped to a lattice so that boxes end exactly on cell bounds, and with
+    the coarser table of a wide scene."""
+    from robust_skeleton import PointLight
+    from robust_skeleton.skeleton import _ChartGrid
+
+    rng = np.random.default_rng(5)
+    for trial in range(6):
+        n = 3000
+        wide = 300.0 if trial >= 4 else 6.0
+        p0 = np.round(rng.uniform(0, wide, (n, 3)) * 4) / 4
+        p1 = p0 + np.round(rng.uniform(-1, 1, (n, 3)) * 4) / 4 * (0.05 + trial * 0.1)
+        p0[:, 2] *= 0.2
+        p1[:, 2] *= 0.2
+        q = rng.choice(n, 60, replace=False)
+        light = Sun((0.3, 0.2, -1.0)) if trial % 2 == 0 else PointLight((3.0, 2.5, 4.0))
+        eps = 1e-3
+        full = _ChartGrid(light, p0, p1, eps)
+        near = _ChartGrid(light, p0, p1, eps, near=(p0[q], p1[q]))
+        assert len(near.kg) < len(full.kg), trial  # it rasterises fewer edges ...
+        a, b = full.candidates(p0[q], p1[q])
+        c, d = near.candidates(p0[q], p1[q])
+        assert np.array_equal(a, c) and np.array_equal(b, d), trial  # ... with the same answers
+
+
 def test_threads_give_the_same_result(monkeypatch):
     """Work split across threads (a study's steps, the full vote's chunks, Embree batches) gives
     bit for bit the result of one thread: a 3-sun study of a small city, both ways."""
