@@ -89,6 +89,11 @@ class Light(Protocol):
         to AB."""
         ...
 
+    def near_edge_lines(self, G: np.ndarray, A: np.ndarray, wedge: np.ndarray, eps: float) -> np.ndarray:
+        """A cheap superset of the points G whose light line may pass within eps of line AB
+        (``wedge``: its wedge normals), to be decided by :meth:`project_to_edge`."""
+        ...
+
     def chart_segments(self, p0: np.ndarray, p1: np.ndarray, eps: float):
         """Segments p0p1 in the 2-D charts of direction space (a plane for a sun, a cube map for a
         lamp): (segment index, (chart, start), (chart, end), padding) per chart piece."""
@@ -158,6 +163,14 @@ class Sun:
         """Parameter on AB met by the light line through G, and that line's distance to AB."""
         return _closest_on_edge(G, self.travel(G), A, B)
 
+    def near_edge_lines(self, G, A, wedge, eps):
+        """The light line through G and line AB are parallel to the wedge plane of AB: their
+        distance is G's distance to that plane (a rounding margin keeps every point that
+        :meth:`project_to_edge` finds within eps; an edge seen end-on keeps every point)."""
+        h = np.abs(U.rowdot(wedge, G - A))
+        n = U.norm(wedge)
+        return h <= (eps * (1 + 1e-6) + 1e-12 * U.norm(G - A)) * n
+
     def chart_segments(self, p0, p1, eps):
         """Segments seen from the light in 2-D charts: (segment index, (chart, start), (chart, end),
         pad). For the sun: one chart, the plane orthogonal to the direction."""
@@ -220,6 +233,10 @@ class PointLight:
 
     def project_to_edge(self, G, A, B):
         return _closest_on_edge(G, G - self.p, A, B)
+
+    def near_edge_lines(self, G, A, wedge, eps):
+        """Every point (the lamp's lines through G are not parallel to the wedge plane)."""
+        return np.ones(len(G), bool)
 
     def chart_segments(self, p0, p1, eps):
         """Segments seen from the lamp on the six faces of a cube around it (gnomonic charts, in

@@ -267,11 +267,13 @@ def _crossings_chunk(scene, light, grid, sil_all, gp0, gp1, gid, eps, part):
     # that next edge may leave the wedge too slowly to cross within the tolerance (a re-split
     # Suzanne under a lamp loses a boundary without these nodes: tests/test_shadows.py)
     for Gk in (G0, G1):
-        t_, dist = light.project_to_edge(Gk, A, B)
-        okp = (dist <= eps) & (t_ >= -tol_s) & (t_ <= 1 + tol_s)
+        c = np.flatnonzero(light.near_edge_lines(Gk, A, ne, eps))
+        t_, dist = light.project_to_edge(Gk[c], A[c], B[c])
+        okp = (dist <= eps) & (t_ >= -tol_s[c]) & (t_ <= 1 + tol_s[c])
+        c = c[okp]
         out_s.append(np.clip(t_[okp], 0, 1))
-        out_e.append(si[okp])
-        out_o.append(gi[okp])
+        out_e.append(si[c])
+        out_o.append(gi[c])
     return part[np.concatenate(out_e)], np.concatenate(out_s), np.concatenate(out_o), len(si)
 
 

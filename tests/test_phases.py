@@ -532,6 +532,35 @@ def test_chart_grid_near_the_silhouettes_finds_the_same_crossing_candidates():
         assert np.array_equal(a, c) and np.array_equal(b, d), trial  # ... with the same answers
 
 
+def test_near_edge_lines_keeps_every_point_project_to_edge_finds_within_eps():
+    """The skeleton asks project_to_edge only of the points that the sun's cheap test keeps (G's
+    distance to the wedge plane of AB): every point whose light line passes within eps of line
+    AB is kept, including points placed at eps from it to within rounding, on edges in a wide
+    scene far from the origin and on edges seen almost end-on."""
+    rng = np.random.default_rng(11)
+    sun = Sun((0.3, -0.2, -1.0))
+    d = sun.d
+    eps = 1e-3
+    for off, scale in ((0.0, 1.0), (5e3, 40.0)):
+        n = 20000
+        A = off + rng.uniform(-1, 1, (n, 3)) * scale
+        B = A + rng.normal(size=(n, 3)) * scale * 0.1
+        B[:50] = A[:50] + d * 0.3 + rng.normal(size=(50, 3)) * 1e-7  # almost end-on
+        wedge = sun.wedge_normals(A, B)
+        nrm = wedge / np.linalg.norm(wedge, axis=1, keepdims=True)
+        # G on a line at distance r from line AB: a point of AB, moved along the wedge normal and
+        # along the light
+        r = eps * rng.choice([0.5, 1 - 1e-9, 1.0, 1 + 1e-9, 3.0], n)
+        G = A + (B - A) * rng.uniform(-0.2, 1.2, (n, 1)) + nrm * r[:, None]
+        G += d * rng.uniform(-9, 9, (n, 1)) * scale
+        keep = sun.near_edge_lines(G, A, wedge, eps)
+        _, dist = sun.project_to_edge(G, A, B)
+        assert keep[dist <= eps].all()
+        far = r > 2 * eps
+        far[:50] = False
+        assert not keep[far].any()  # ... and it does drop the far ones
+
+
 def test_threads_give_the_same_result(monkeypatch):
     """Work split across threads (a study's steps, the full vote's chunks, Embree batches) gives
     bit for bit the result of one thread: a 3-sun study of a small city, both ways."""
