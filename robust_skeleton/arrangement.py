@@ -203,6 +203,9 @@ class Arrangement:
         j = cl_first[rr] + G.ragged_arange(cnt)
         bu, bv = cl_vid[j], cl_vid[j + 1]
         bface = sc.corner_face[bc][rr]
+        # merging moved points: split the constraint sub-edges at the vertices now within eps
+        sface, su, sv, sitem = split_at_near_vertices(verts, sc, self.c2d, eps, sface, su, sv, sitem,
+                                                      (np.r_[bface, bface], np.r_[bu, bv]))
         gface = np.concatenate([bface, sface])
         gu = np.concatenate([bu, su])
         gv = np.concatenate([bv, sv])
@@ -622,3 +625,106 @@ def pt_xy_of(verts: Vertices, sc: Scene, face: np.ndarray, vid: np.ndarray, c2d)
         out[pn, 0] = U.rowdot(d, G.take_rows(ax, f))
         out[pn, 1] = U.rowdot(d, G.take_rows(ay, f))
     return out
+
+
+def points_near_segments(face, xy, sf, q0, q1, tol) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs (point, segment, parameter along the segment) of the points (face, xy) and the
+    segments (sf, q0, q1) of their face that lie within ``tol`` of each other (a grid per face,
+    of about one segment per cell, as the broad phase), sorted by point then segment."""
+    z = np.zeros(0, dtype=np.int64)
+    if not len(sf) or not len(face):
+        return z, z, np.zeros(0)
+    nf = int(max(face.max(), sf.max())) + 1
+    # the grid of a face covers its points (grown by 2 tol), and sees the part of each segment
+    # in that box only (a shadow may run far past its face): the part within tol of a point
+    lo, hi = G.group_box(face, xy, nf)
+    lo -= 2 * tol
+    hi += 2 * tol
+    g0, g1, alive = U.clip_segments_2d(q0, q1, lo[sf], hi[sf])
+    live = np.flatnonzero(alive)
+    n_seg = np.bincount(sf[live], minlength=nf)
+    ext = np.where(n_seg > 0, (hi - lo).max(axis=1), 1.0)
+    h = np.maximum(ext / np.maximum(np.ceil(np.sqrt(n_seg)), 1), 4 * tol)
+    lo -= tol  # the grid's origin: cells of the clipped parts grown by tol count from 0
+    s, ix, iy = U.segment_cells_2d(g0[live], g1[live], lo[sf[live]], h[sf[live]], np.full(len(live), tol))
+    s = live[s]
+    bounds = (nf, int(U.GRID_M), int(U.GRID_M))
+    ks = G.pack_keys(sf[s], ix, iy, bounds=bounds)
+    o = np.argsort(ks, kind="stable")
+    ks, s = ks[o], s[o]
+    c = np.floor((xy - lo[face]) / h[face, None]).astype(np.int64)
+    kp = G.pack_keys(face, c[:, 0], c[:, 1], bounds=bounds)
+    first = np.searchsorted(ks, kp, side="left")
+    cnt = np.searchsorted(ks, kp, side="right") - first
+    # a point outside a segment's box grown by tol, on one axis, is farther than tol from it:
+    # those pairs go before the distances (the margin keeps rounding out of the test)
+    pad = tol * (1 + 1e-6) + 1e-13 * max(np.abs(xy).max(), np.abs(q0).max(), np.abs(q1).max())
+    qlo, qhi = np.minimum(q0, q1), np.maximum(q0, q1)
+    out_p, out_s, out_t = [z], [z], [np.zeros(0)]
+    for sl in G.weight_chunks(cnt):
+        k = cnt[sl]
+        p = np.repeat(np.arange(sl.start, sl.stop), k)
+        j = s[first[sl].repeat(k) + G.ragged_arange(k)]
+        for ax in (0, 1):
+            x = xy[p, ax]
+            ok = (x >= qlo[j, ax] - pad) & (x <= qhi[j, ax] + pad)
+            p, j = p[ok], j[ok]
+        d, t = G.point_segment_distance(xy[p], q0[j], q1[j])
+        ok = d <= tol
+        out_p.append(p[ok])
+        out_s.append(j[ok])
+        out_t.append(t[ok])
+    return np.concatenate(out_p), np.concatenate(out_s), np.concatenate(out_t)
+
+
+def split_at_near_vertices(verts: Vertices, sc: Scene, c2d, eps: float, face, u, v, item, others,
+                           rounds: int = 4):
+    """Constraint sub-edges (face, u, v, item) split at every vertex of their face that lies
+    within eps of them, farther than eps from their ends along them. Merging points within eps
+    moves them, so a vertex can end up within eps of a sub-edge it is not on, or a fraction of
+    eps beyond it (where a shadow line of one step meets near-vertical lines of other steps,
+    the sub-edge to it crossed the line it should have ended on): unsplit, the faces' cycles
+    cross each other and a shadow outline falls out of every piece. ``others``: (face, vertex
+    id) of the faces' other vertices (boundary sub-edges' ends). Repeats while a split finds
+    more, up to ``rounds``."""
+    for _ in range(rounds):
+        pf = np.concatenate([face, face, others[0]])
+        pv = np.concatenate([u, v, others[1]])
+        nv = np.int64(verts.n + 1)
+        pk = np.unique(pf * nv + pv)
+        pf, pv = pk // nv, pk % nv
+        pxy = pt_xy_of(verts, sc, pf, pv, c2d)
+        xa = pt_xy_of(verts, sc, face, u, c2d)
+        xb = pt_xy_of(verts, sc, face, v, c2d)
+        ip, js, t = points_near_segments(pf, pxy, face, xa, xb, eps)
+        w = pv[ip]
+        # the split point farther than eps from both ends along the sub-edge (no sliver edges)
+        L = U.norm(xb[js] - xa[js])
+        keep = (w != u[js]) & (w != v[js]) & (t * L > eps) & ((1 - t) * L > eps)
+        ip, js, t, w = ip[keep], js[keep], t[keep], w[keep]
+        if not js.size:
+            break
+        # each split sub-edge becomes the chain u, its vertices in order along it, v
+        o = np.lexsort((t, js))
+        js, w = js[o], w[o]
+        sp = np.unique(js)
+        k = np.bincount(js, minlength=len(u))[sp]
+        size = k + 2
+        start = G.offsets_from_sizes(size)
+        seq = np.empty(int(start[-1]), dtype=np.int64)
+        seq[start[:-1]] = u[sp]
+        seq[start[1:] - 1] = v[sp]
+        inner = np.ones(len(seq), bool)
+        inner[start[:-1]] = inner[start[1:] - 1] = False
+        seq[inner] = w
+        grp = np.repeat(np.arange(len(sp)), size)
+        nxt = np.flatnonzero(grp[1:] == grp[:-1])
+        rest = np.ones(len(u), bool)
+        rest[sp] = False
+        g = sp[grp[nxt]]
+        a_, b_ = seq[nxt], seq[nxt + 1]
+        ok = a_ != b_
+        face = np.concatenate([face[rest], face[g][ok]])
+        item = np.concatenate([item[rest], item[g][ok]])
+        u, v = np.concatenate([u[rest], a_[ok]]), np.concatenate([v[rest], b_[ok]])
+    return face, u, v, item

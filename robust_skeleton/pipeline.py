@@ -12,7 +12,7 @@ import numpy as np
 
 from . import _util as U
 from . import grouping as G
-from .arrangement import Arrangement
+from .arrangement import Arrangement, points_near_segments
 from .assemble import assemble
 from .check import area_check, fallback, restore_missing
 from .classify import (
@@ -287,46 +287,9 @@ def _shared_edges(scene, regions, verts, arr, areas) -> _Shared:
 
 def _near_segments(face, xy, sf, q0, q1, tol) -> np.ndarray:
     """Whether each point (face, xy) lies within ``tol`` of one of the segments (sf, q0, q1) of
-    its face (a grid per face, of about one segment per cell, as the broad phase)."""
+    its face (:func:`arrangement.points_near_segments`)."""
     near = np.zeros(len(face), bool)
-    if not len(sf) or not len(face):
-        return near
-    nf = int(max(face.max(), sf.max())) + 1
-    # the grid of a face covers its points (grown by 2 tol), and sees the part of each segment
-    # in that box only (a shadow may run far past its face): the part within tol of a point
-    lo, hi = G.group_box(face, xy, nf)
-    lo -= 2 * tol
-    hi += 2 * tol
-    g0, g1, alive = U.clip_segments_2d(q0, q1, lo[sf], hi[sf])
-    live = np.flatnonzero(alive)
-    n_seg = np.bincount(sf[live], minlength=nf)
-    ext = np.where(n_seg > 0, (hi - lo).max(axis=1), 1.0)
-    h = np.maximum(ext / np.maximum(np.ceil(np.sqrt(n_seg)), 1), 4 * tol)
-    lo -= tol  # the grid's origin: cells of the clipped parts grown by tol count from 0
-    s, ix, iy = U.segment_cells_2d(g0[live], g1[live], lo[sf[live]], h[sf[live]], np.full(len(live), tol))
-    s = live[s]
-    bounds = (nf, int(U.GRID_M), int(U.GRID_M))
-    ks = G.pack_keys(sf[s], ix, iy, bounds=bounds)
-    o = np.argsort(ks, kind="stable")
-    ks, s = ks[o], s[o]
-    c = np.floor((xy - lo[face]) / h[face, None]).astype(np.int64)
-    kp = G.pack_keys(face, c[:, 0], c[:, 1], bounds=bounds)
-    first = np.searchsorted(ks, kp, side="left")
-    cnt = np.searchsorted(ks, kp, side="right") - first
-    # a point outside a segment's box grown by tol, on one axis, is farther than tol from it:
-    # those pairs go before the distances (the margin keeps rounding out of the test)
-    pad = tol * (1 + 1e-6) + 1e-13 * max(np.abs(xy).max(), np.abs(q0).max(), np.abs(q1).max())
-    qlo, qhi = np.minimum(q0, q1), np.maximum(q0, q1)
-    for sl in G.weight_chunks(cnt):
-        k = cnt[sl]
-        p = np.repeat(np.arange(sl.start, sl.stop), k)
-        j = s[first[sl].repeat(k) + G.ragged_arange(k)]
-        for ax in (0, 1):
-            x = xy[p, ax]
-            ok = (x >= qlo[j, ax] - pad) & (x <= qhi[j, ax] + pad)
-            p, j = p[ok], j[ok]
-        d, _ = G.point_segment_distance(xy[p], q0[j], q1[j])
-        near[p[d <= tol]] = True
+    near[points_near_segments(face, xy, sf, q0, q1, tol)[0]] = True
     return near
 
 

@@ -400,12 +400,26 @@ def test_sliver_between_two_steps_lines_takes_its_state_off_the_segment():
 
 def test_folded_overlay_piece_joins_no_cell():
     """The 9 x 9 city's day: on a south wall (face 548) near-parallel lines of several steps
-    meet at a corner of the 13:30 step's shadow, and the overlay's cycle there folds back on
-    itself (a spike along one line); that piece lies on both sides of the step's segment, and
+    meet at a corner of the 13:30 step's shadow, and the overlay's cycle there folded back on
+    itself (a spike along one line); that piece lay on both sides of the step's segment, and
     as one cell with its neighbours it joined the lit part of the wall to the shadowed part
-    (1,666 wrong samples of 2,449 on 33af714, whose shared edges' ends were right). A folded
-    piece joins no cell now and is classified on its own: its majority state is right, and the
-    part of it on the other side of the segment is not (17 wrong samples today; a known limit
-    of the overlay's split, README). Every piece of that face at 13:30, 50 oracle samples each."""
+    (1,666 wrong samples of 2,449 on 33af714). A folded piece joins no cell, and the split
+    now cuts sub-edges at the vertices that merging left within eps of them (17 wrong samples
+    before that, 0 now). Every piece of that face at 13:30, 50 oracle samples each."""
     pieces, n, bad = _bench_city_day_on_face(9, 11, 548, 50, 1)
-    assert pieces > 40 and n > 2000 and bad < 50, (pieces, n, bad)
+    assert pieces > 40 and n > 1500 and bad == 0, (pieces, n, bad)
+
+
+def test_vertex_merged_past_a_sub_edge_splits_it():
+    """The 12 x 12 city's day: on a west wall (face 1004) at 9:30 the step's shadow line ends
+    on near-vertical lines of other steps; merging points within eps left the vertex where it
+    meets them 0.17 eps beyond the sub-edge it should split, so the shadow line's sub-edges
+    crossed that sub-edge, fell out of every cycle, and one piece covered both sides of the
+    line: the wall's whole lit part took the shadow (22 wrong of 78 samples in the whole-day
+    oracle at 2 per piece, on acc3626). The split cuts sub-edges at the vertices within eps of
+    them. Every piece of that face at 9:30, and of face 1382 at 9:00 (the same at 9:00: 6
+    wrong), 50 oracle samples each."""
+    pieces, n, bad = _bench_city_day_on_face(12, 3, 1004, 50, 3)
+    assert pieces > 30 and n > 1200 and bad == 0, (pieces, n, bad)
+    pieces, n, bad = _bench_city_day_on_face(12, 2, 1382, 50, 2)
+    assert pieces > 60 and n > 2500 and bad == 0, (pieces, n, bad)
