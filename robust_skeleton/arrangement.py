@@ -678,30 +678,37 @@ def points_near_segments(face, xy, sf, q0, q1, tol) -> tuple[np.ndarray, np.ndar
 
 
 def split_at_near_vertices(verts: Vertices, sc: Scene, c2d, eps: float, face, u, v, item, others,
-                           rounds: int = 4):
+                           rounds: int = 8):
     """Constraint sub-edges (face, u, v, item) split at every vertex of their face that lies
     within eps of them, farther than eps from their ends along them. Merging points within eps
     moves them, so a vertex can end up within eps of a sub-edge it is not on, or a fraction of
     eps beyond it (where a shadow line of one step meets near-vertical lines of other steps,
     the sub-edge to it crossed the line it should have ended on): unsplit, the faces' cycles
     cross each other and a shadow outline falls out of every piece. ``others``: (face, vertex
-    id) of the faces' other vertices (boundary sub-edges' ends). Repeats while a split finds
-    more, up to ``rounds``."""
+    id) of the faces' other vertices (boundary sub-edges' ends). Repeats, on the sub-edges a
+    split made, while splits find more, up to ``rounds``."""
+    pf = np.concatenate([face, face, others[0]])
+    pv = np.concatenate([u, v, others[1]])
+    nv = np.int64(verts.n + 1)
+    pk = np.unique(pf * nv + pv)
+    pf, pv = pk // nv, pk % nv  # every vertex of the faces, once (splits add none)
+    pxy = pt_xy_of(verts, sc, pf, pv, c2d)
+    fresh = np.ones(len(u), bool)  # the sub-edges not checked yet: all, then those a split made
     for _ in range(rounds):
-        pf = np.concatenate([face, face, others[0]])
-        pv = np.concatenate([u, v, others[1]])
-        nv = np.int64(verts.n + 1)
-        pk = np.unique(pf * nv + pv)
-        pf, pv = pk // nv, pk % nv
-        pxy = pt_xy_of(verts, sc, pf, pv, c2d)
-        xa = pt_xy_of(verts, sc, face, u, c2d)
-        xb = pt_xy_of(verts, sc, face, v, c2d)
-        ip, js, t = points_near_segments(pf, pxy, face, xa, xb, eps)
-        w = pv[ip]
+        js_all = np.flatnonzero(fresh)
+        if not js_all.size:
+            break
+        on = np.zeros(sc.n_faces, bool)
+        on[face[js_all]] = True
+        pts = np.flatnonzero(on[pf])
+        xa = pt_xy_of(verts, sc, face[js_all], u[js_all], c2d)
+        xb = pt_xy_of(verts, sc, face[js_all], v[js_all], c2d)
+        ip, jj, t = points_near_segments(pf[pts], pxy[pts], face[js_all], xa, xb, eps)
+        js, w = js_all[jj], pv[pts[ip]]
         # the split point farther than eps from both ends along the sub-edge (no sliver edges)
-        L = U.norm(xb[js] - xa[js])
+        L = U.norm(xb[jj] - xa[jj])
         keep = (w != u[js]) & (w != v[js]) & (t * L > eps) & ((1 - t) * L > eps)
-        ip, js, t, w = ip[keep], js[keep], t[keep], w[keep]
+        js, t, w = js[keep], t[keep], w[keep]
         if not js.size:
             break
         # each split sub-edge becomes the chain u, its vertices in order along it, v
@@ -727,4 +734,5 @@ def split_at_near_vertices(verts: Vertices, sc: Scene, c2d, eps: float, face, u,
         face = np.concatenate([face[rest], face[g][ok]])
         item = np.concatenate([item[rest], item[g][ok]])
         u, v = np.concatenate([u[rest], a_[ok]]), np.concatenate([v[rest], b_[ok]])
+        fresh = np.r_[np.zeros(int(rest.sum()), bool), np.ones(int(ok.sum()), bool)]
     return face, u, v, item
