@@ -711,25 +711,17 @@ def split_at_near_vertices(verts: Vertices, sc: Scene, c2d, eps: float, face, u,
         js, t, w = js[keep], t[keep], w[keep]
         if not js.size:
             break
-        # each split sub-edge becomes the chain u, its vertices in order along it, v
-        o = np.lexsort((t, js))
-        js, w = js[o], w[o]
+        # each split sub-edge becomes the chain u, its vertices in order along it, v: the
+        # consecutive records (sub-edge, parameter, vertex) of each, as the first build's
         sp = np.unique(js)
-        k = np.bincount(js, minlength=len(u))[sp]
-        size = k + 2
-        start = G.offsets_from_sizes(size)
-        seq = np.empty(int(start[-1]), dtype=np.int64)
-        seq[start[:-1]] = u[sp]
-        seq[start[1:] - 1] = v[sp]
-        inner = np.ones(len(seq), bool)
-        inner[start[:-1]] = inner[start[1:] - 1] = False
-        seq[inner] = w
-        grp = np.repeat(np.arange(len(sp)), size)
-        nxt = np.flatnonzero(grp[1:] == grp[:-1])
+        rj = np.r_[sp, sp, js]
+        rw = np.r_[u[sp], v[sp], w]
+        o = np.lexsort((np.r_[np.zeros(len(sp)), np.ones(len(sp)), t], rj))
+        rj, rw = rj[o], rw[o]
+        nxt = np.flatnonzero(rj[1:] == rj[:-1])
+        g, a_, b_ = rj[nxt], rw[nxt], rw[nxt + 1]
         rest = np.ones(len(u), bool)
         rest[sp] = False
-        g = sp[grp[nxt]]
-        a_, b_ = seq[nxt], seq[nxt + 1]
         ok = a_ != b_
         face = np.concatenate([face[rest], face[g][ok]])
         item = np.concatenate([item[rest], item[g][ok]])

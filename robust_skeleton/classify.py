@@ -422,9 +422,9 @@ def classify_regions(scene, light, eps, tracer: Tracer, regions: Regions, verts,
     """Lit flag per region, by a vote of shadow rays from points inside it. A ray is certain when
     it passes farther than eps from every surface it does not cross and starts farther than
     ``Tolerances.ray_start`` from its region's outline; the others are decided by the blocker
-    fan and count far less. A region where no ray was certain and the fan's answers disagree
-    gets a second, denser set of points, so that it is not flagged by a few rays that graze a
-    boundary."""
+    fan and count far less. A region where no ray was certain gets a second, denser set of
+    points, so that it is not flagged by a few rays that graze a boundary, unless all its rays
+    are blocked (a fan that closes its circle blocks every line within eps of the ray)."""
     tol = Tolerances(eps)
     n_reg = len(regions.face)
     sr, P, dist = sample_points(scene, regions, verts, arr, clearance=True)
@@ -465,11 +465,11 @@ def _vote_rays(light, eps, tracer: Tracer, sr, P, face, dist, n_reg, prior=None)
     ev = open_[sr[er]]
     if not ev.any():
         return blocked, certain
-    fb, r_open, _mid = tracer.fan(P, D, er[ev], et[ev], eps, tmax, ignore=face)
+    fb, r_open, mid = tracer.fan(P, D, er[ev], et[ev], eps, tmax, ignore=face)
     blocked |= fb
     # slits (Tracer.slit_blocked) can only add blocks: only regions that would be lit need them
     keep = ~blocked[r_open]
-    r_open, mid = r_open[keep], _mid[keep]
+    r_open, mid = r_open[keep], mid[keep]
     w = _weights(sr, blocked, certain, n_reg, tol)
     if prior is not None:
         w = w + prior
