@@ -74,15 +74,18 @@ def segment_cells_2d(
     Returns (segment index, ix, iy) per entry.
     """
     n = len(p0)
-    L = np.abs(p1 - p0).max(axis=1)
-    npieces = np.maximum(1, np.ceil(L / h).astype(np.int64))
-    seg = np.repeat(np.arange(n), npieces)
-    k = G.ragged_arange(npieces)
-    t0 = k / npieces[seg]
-    t1 = (k + 1) / npieces[seg]
     d = p1 - p0
-    a = p0[seg] + d[seg] * t0[:, None]
-    b = p0[seg] + d[seg] * t1[:, None]
+    L = np.abs(d).max(axis=1)
+    npieces = np.maximum(1, np.ceil(L / h).astype(np.int64))
+    if len(npieces) and npieces.max() == 1:  # short segments (a split's sub-edges): one piece each
+        seg, a, b = np.arange(n), p0, p1
+    else:
+        seg = np.repeat(np.arange(n), npieces)
+        k = G.ragged_arange(npieces)
+        t0 = k / npieces[seg]
+        t1 = (k + 1) / npieces[seg]
+        a = p0[seg] + d[seg] * t0[:, None]
+        b = p0[seg] + d[seg] * t1[:, None]
     lo = (np.minimum(a, b) - pad[seg, None] - origin[seg]) / h[seg, None]
     hi = (np.maximum(a, b) + pad[seg, None] - origin[seg]) / h[seg, None]
     lo = np.floor(lo).astype(np.int64)

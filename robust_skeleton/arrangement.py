@@ -627,10 +627,12 @@ def pt_xy_of(verts: Vertices, sc: Scene, face: np.ndarray, vid: np.ndarray, c2d)
     return out
 
 
-def points_near_segments(face, xy, sf, q0, q1, tol) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def points_near_segments(face, xy, sf, q0, q1, tol,
+                         clip: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pairs (point, segment, parameter along the segment) of the points (face, xy) and the
     segments (sf, q0, q1) of their face that lie within ``tol`` of each other (a grid per face,
-    of about one segment per cell, as the broad phase), sorted by point then segment."""
+    of about one segment per cell, as the broad phase), sorted by point then segment.
+    ``clip=False``: the segments lie inside their face's points' box (their ends are points)."""
     z = np.zeros(0, dtype=np.int64)
     if not len(sf) or not len(face):
         return z, z, np.zeros(0)
@@ -640,14 +642,18 @@ def points_near_segments(face, xy, sf, q0, q1, tol) -> tuple[np.ndarray, np.ndar
     lo, hi = G.group_box(face, xy, nf)
     lo -= 2 * tol
     hi += 2 * tol
-    g0, g1, alive = U.clip_segments_2d(q0, q1, lo[sf], hi[sf])
-    live = np.flatnonzero(alive)
-    n_seg = np.bincount(sf[live], minlength=nf)
+    g0, g1, fl, live = q0, q1, sf, None
+    if clip:
+        g0, g1, alive = U.clip_segments_2d(q0, q1, lo[sf], hi[sf])
+        live = np.flatnonzero(alive)
+        g0, g1, fl = g0[live], g1[live], sf[live]
+    n_seg = np.bincount(fl, minlength=nf)
     ext = np.where(n_seg > 0, (hi - lo).max(axis=1), 1.0)
     h = np.maximum(ext / np.maximum(np.ceil(np.sqrt(n_seg)), 1), 4 * tol)
     lo -= tol  # the grid's origin: cells of the clipped parts grown by tol count from 0
-    s, ix, iy = U.segment_cells_2d(g0[live], g1[live], lo[sf[live]], h[sf[live]], np.full(len(live), tol))
-    s = live[s]
+    s, ix, iy = U.segment_cells_2d(g0, g1, lo[fl], h[fl], np.full(len(fl), tol))
+    if live is not None:
+        s = live[s]
     bounds = (nf, int(U.GRID_M), int(U.GRID_M))
     ks = G.pack_keys(sf[s], ix, iy, bounds=bounds)
     o = np.argsort(ks, kind="stable")
@@ -703,7 +709,7 @@ def split_at_near_vertices(verts: Vertices, sc: Scene, c2d, eps: float, face, u,
         pts = np.flatnonzero(on[pf])
         xa = pt_xy_of(verts, sc, face[js_all], u[js_all], c2d)
         xb = pt_xy_of(verts, sc, face[js_all], v[js_all], c2d)
-        ip, jj, t = points_near_segments(pf[pts], pxy[pts], face[js_all], xa, xb, eps)
+        ip, jj, t = points_near_segments(pf[pts], pxy[pts], face[js_all], xa, xb, eps, clip=False)
         js, w = js_all[jj], pv[pts[ip]]
         # the split point farther than eps from both ends along the sub-edge (no sliver edges)
         L = U.norm(xb[jj] - xa[jj])
