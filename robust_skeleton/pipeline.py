@@ -242,6 +242,9 @@ class _Shared:
     area_rank: np.ndarray = None  # each piece's place in by_area
     length: np.ndarray = None  # each shared edge's length
     folded: np.ndarray = None  # per piece: its outline folds back on itself (joins no cell)
+    end_id: np.ndarray = None  # (2, n) each shared edge's two ends (p, q) in end_face/end_xy
+    end_face: np.ndarray = None  # the ends, each (face, vertex) once: their face
+    end_xy: np.ndarray = None  # and their point in its frame
 
 
 def _shared_edges(scene, regions, verts, arr, areas) -> _Shared:
@@ -280,9 +283,14 @@ def _shared_edges(scene, regions, verts, arr, areas) -> _Shared:
     # the ends by (face, vertex), taken from the key)
     up = (u[i] < v[i])[:, None]
     p, q = np.where(up, xy[i], xy[nxt[i]]), np.where(up, xy[nxt[i]], xy[i])
-    return _Shared(rid[i], rid[j], key[i], p, q, 2 * areas / np.maximum(perim, 1e-300),
+    # the edges' ends, each (face, vertex) once, for every step's test of ends near its segments
+    ki = key[i]
+    ue, first, inv = np.unique(np.r_[ki // nv, ki // (nv * nv) * nv + ki % nv], return_index=True,
+                               return_inverse=True)
+    return _Shared(rid[i], rid[j], ki, p, q, 2 * areas / np.maximum(perim, 1e-300),
                    edge_intervals(scene, regions, verts, man), edge_intervals(scene, faces, verts, man),
-                   by_area, area_rank, U.norm(q - p), folded)
+                   by_area, area_rank, U.norm(q - p), folded, inv.reshape(2, -1), ue // nv,
+                   np.r_[p, q][first])
 
 
 def _near_segments(face, xy, sf, q0, q1, tol) -> np.ndarray:
@@ -336,14 +344,14 @@ def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, 
     on = G.in_sorted(shared.key, on_keys)  # on_keys: sorted (np.unique)
     # a folded piece may straddle a segment: it joins no cell, and is classified on its own
     cand = np.flatnonzero(own_mask[shared.ra] & ~on & ~shared.folded[shared.ra] & ~shared.folded[shared.rb])
-    # the edges' ends, each (face, vertex) once
-    nv = verts.n + 1
-    ends = np.r_[shared.key[cand] // nv, shared.key[cand] // (nv * nv) * nv + shared.key[cand] % nv]
-    ue, first, inv = np.unique(ends, return_index=True, return_inverse=True)
-    exy = np.r_[shared.p[cand], shared.q[cand]]
-    near_v = _near_segments(ue // nv, exy[first], sf, q0, q1, tol)
-    inv = inv.reshape(-1)
-    near = near_v[inv[:len(cand)]] | near_v[inv[len(cand):]]
+    # the ends of those edges (each once) near a segment
+    ea, eb = shared.end_id[0, cand], shared.end_id[1, cand]
+    used = np.zeros(len(shared.end_face), bool)
+    used[ea] = used[eb] = True
+    pts = np.flatnonzero(used)
+    near_v = np.zeros(len(used), bool)
+    near_v[pts] = _near_segments(shared.end_face[pts], shared.end_xy[pts], sf, q0, q1, tol)
+    near = near_v[ea] | near_v[eb]
     link = cand[~near]
     lab = G.components(len(regions.face), shared.ra[link], shared.rb[link])
     own = np.flatnonzero(own_mask)
