@@ -392,11 +392,17 @@ def merge_equal(arr: Arrangement, graph: Graph, verts, cyc: Cycles, regions: Reg
     s_a[he_e[first]] = he_state[o][first]
     s_b[he_e[~first]] = he_state[o][~first]
     drop = graph.constraint & (s_a == s_b) & (s_a >= 0)
-    g2 = Graph(graph.face[~drop], graph.u[~drop], graph.v[~drop], graph.constraint[~drop])
+    # only the faces that lose an edge are traced again (the others keep their pieces)
+    if not drop.any():
+        return Regions(regions.face, regions.offsets, regions.vids, np.full(len(regions.face), -1)), lit_r
+    has_drop = np.zeros(sc.n_faces, bool)
+    has_drop[graph.face[drop]] = True
+    ke = has_drop[graph.face] & ~drop
+    g2 = Graph(graph.face[ke], graph.u[ke], graph.v[ke], graph.constraint[ke])
     cyc2 = arr.cycles(g2, verts)
     # faces that stay simple: one outer cycle, no repeated vertex in a positive cycle
     neg = cyc2.cyc_area < -Tolerances(arr.eps).flat_area
-    nneg = np.bincount(cyc2.cyc_face[neg], minlength=sc.n_faces)
+    nneg = np.where(has_drop, np.bincount(cyc2.cyc_face[neg], minlength=sc.n_faces), 2)
     posc = cyc2.cyc_area > 0
     he_pos = posc[cyc2.he_cycle]
     key = np.stack([cyc2.he_cycle[he_pos], cyc2.he_u[he_pos]], axis=1)
