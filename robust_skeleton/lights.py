@@ -89,7 +89,8 @@ class Light(Protocol):
         to AB."""
         ...
 
-    def near_edge_lines(self, G: np.ndarray, A: np.ndarray, wedge: np.ndarray, eps: float) -> np.ndarray:
+    def near_edge_lines(self, G: np.ndarray, A: np.ndarray, B: np.ndarray, wedge: np.ndarray,
+                        eps: float) -> np.ndarray:
         """A cheap superset of the points G whose light line may pass within eps of line AB
         (``wedge``: its wedge normals), to be decided by :meth:`project_to_edge`."""
         ...
@@ -163,7 +164,7 @@ class Sun:
         """Parameter on AB met by the light line through G, and that line's distance to AB."""
         return _closest_on_edge(G, self.travel(G), A, B)
 
-    def near_edge_lines(self, G, A, wedge, eps):
+    def near_edge_lines(self, G, A, B, wedge, eps):
         """The light line through G and line AB are parallel to the wedge plane of AB: their
         distance is G's distance to that plane (a rounding margin keeps every point that
         :meth:`project_to_edge` finds within eps; an edge seen end-on keeps every point)."""
@@ -234,9 +235,20 @@ class PointLight:
     def project_to_edge(self, G, A, B):
         return _closest_on_edge(G, G - self.p, A, B)
 
-    def near_edge_lines(self, G, A, wedge, eps):
-        """Every point (the lamp's lines through G are not parallel to the wedge plane)."""
-        return np.ones(len(G), bool)
+    def near_edge_lines(self, G, A, B, wedge, eps):
+        """The lamp's line through G meets the wedge plane of AB (which holds the lamp) at the
+        lamp only. Where it passes within eps of line AB, it is at least r - eps from the lamp
+        (r: the lamp's distance to line AB) and within eps of the plane, so G lies within
+        eps |G - lamp| / (r - eps) of the plane (a rounding margin keeps every point that
+        :meth:`project_to_edge` finds within eps; an edge passing within 2 eps of the lamp keeps
+        every point)."""
+        g = G - self.p
+        dg = U.norm(g)
+        wn = U.norm(wedge)
+        r = wn / np.maximum(U.norm(B - A), 1e-300)
+        h = np.abs(U.rowdot(wedge, g))
+        reach = eps * (1 + 1e-6) * dg / np.maximum(r - eps, 1e-300) + 1e-12 * (dg + U.norm(A - self.p))
+        return (h <= reach * wn) | (r <= 2 * eps)
 
     def chart_segments(self, p0, p1, eps):
         """Segments seen from the lamp on the six faces of a cube around it (gnomonic charts, in

@@ -267,7 +267,7 @@ def _crossings_chunk(scene, light, grid, sil_all, gp0, gp1, gid, eps, part):
     # that next edge may leave the wedge too slowly to cross within the tolerance (a re-split
     # Suzanne under a lamp loses a boundary without these nodes: tests/test_shadows.py)
     for Gk in (G0, G1):
-        c = np.flatnonzero(light.near_edge_lines(Gk, A, ne, eps))
+        c = np.flatnonzero(light.near_edge_lines(Gk, A, B, ne, eps))
         t_, dist = light.project_to_edge(Gk[c], A[c], B[c])
         okp = (dist <= eps) & (t_ >= -tol_s[c]) & (t_ <= 1 + tol_s[c])
         c = c[okp]

@@ -553,12 +553,44 @@ def test_near_edge_lines_keeps_every_point_project_to_edge_finds_within_eps():
         r = eps * rng.choice([0.5, 1 - 1e-9, 1.0, 1 + 1e-9, 3.0], n)
         G = A + (B - A) * rng.uniform(-0.2, 1.2, (n, 1)) + nrm * r[:, None]
         G += d * rng.uniform(-9, 9, (n, 1)) * scale
-        keep = sun.near_edge_lines(G, A, wedge, eps)
+        keep = sun.near_edge_lines(G, A, B, wedge, eps)
         _, dist = sun.project_to_edge(G, A, B)
         assert keep[dist <= eps].all()
         far = r > 2 * eps
         far[:50] = False
         assert not keep[far].any()  # ... and it does drop the far ones
+
+
+def test_lamp_near_edge_lines_keeps_every_point_project_to_edge_finds_within_eps():
+    """The lamp's prefilter of the T-junction nodes (G within eps |G - lamp| / (r - eps) of the
+    wedge plane of AB, r the lamp's distance to line AB) keeps every point whose line through
+    the lamp passes within eps of line AB: points placed at eps from it to within rounding, on
+    both sides of the lamp, in a scene far from the origin, on edges passing close to the lamp;
+    and it drops most of the points whose line passes far from AB."""
+    from robust_skeleton import PointLight
+
+    rng = np.random.default_rng(12)
+    eps = 1e-3
+    for off, scale in ((0.0, 1.0), (5e3, 40.0)):
+        lamp = PointLight(tuple(off + rng.uniform(-1, 1, 3) * scale))
+        L = lamp.p
+        n = 20000
+        A = off + rng.uniform(-1, 1, (n, 3)) * scale
+        B = A + rng.normal(size=(n, 3)) * scale * 0.1
+        A[:50] = L + rng.normal(size=(50, 3)) * eps  # edges passing within a few eps of the lamp
+        B[:50] = A[:50] + rng.normal(size=(50, 3)) * scale * 0.1
+        wedge = lamp.wedge_normals(A, B)
+        nrm = wedge / np.linalg.norm(wedge, axis=1, keepdims=True)
+        # G on the lamp's line through a point of AB moved by r along the wedge normal
+        r = eps * rng.choice([0.5, 1 - 1e-9, 1.0, 1 + 1e-9, 3.0, 30.0], n)
+        P = A + (B - A) * rng.uniform(-0.2, 1.2, (n, 1)) + nrm * r[:, None]
+        G = L + (P - L) * rng.choice([-3.0, -0.5, 0.3, 1.0, 4.0], (n, 1))
+        keep = lamp.near_edge_lines(G, A, B, wedge, eps)
+        _, dist = lamp.project_to_edge(G, A, B)
+        assert (dist <= eps).sum() > 1000
+        assert keep[dist <= eps].all()
+        far = dist > 3 * eps
+        assert keep[far].mean() < 0.5  # ... and it does drop most of the far ones
 
 
 def test_threads_give_the_same_result(monkeypatch):
