@@ -392,6 +392,15 @@ class Arrangement:
         all_e, all_t = all_e[o], all_t[o]
         brk = np.r_[True, (all_e[1:] != all_e[:-1]) | ((all_t[1:] - all_t[:-1]) * elen[all_e[1:]] > eps)
                     | ((all_t[1:] == 1.0) & (all_t[:-1] != 1.0))]
+        if len(fix_t):
+            # a split that must stay is never merged into another one (points within eps of
+            # both, chained, would merge them): faces built before hold both, and their
+            # boundaries must still match. It starts a cluster of its own when the chain it lies
+            # in already holds one (the chain's later points join it)
+            fixed = o >= len(o) - len(fix_t)
+            before = np.cumsum(fixed) - fixed  # splits that must stay before each entry
+            g = np.cumsum(brk) - 1
+            brk |= fixed & (before > before[np.flatnonzero(brk)][g])
         cl = np.cumsum(brk) - 1
         inv_o = np.empty_like(o)
         inv_o[o] = np.arange(len(o))

@@ -59,34 +59,38 @@ def split_faces(arr: Arrangement, sf, q0, q1, sources: bool = False):
     # one bridging pass over the faces with islands only; the splits that the first pass put on
     # their edges are kept, so that their neighbours' boundaries still match. A bridge may still
     # split an edge anew (passing within eps of a concave or busy boundary); the faces on the
-    # other side of that edge are then built again too.
+    # other side of that edge are then built again, alone, keeping every split now on their
+    # edges (the new ones too), and so on while a build splits edges anew
     bf, b0, b1 = _bridges(arr, cyc, verts, bad)
-    rebuild = bad
+    pending = bad
     for _ in range(Tolerances.rebuild_rounds):
-        k = sc.face_sizes[rebuild]
-        bcorner = sc.face_offsets[rebuild].repeat(k) + G.ragged_arange(k)
+        k = sc.face_sizes[pending]
+        bcorner = sc.face_offsets[pending].repeat(k) + G.ragged_arange(k)
         fix = np.isin(verts.split_edge, np.unique(sc.corner_edge[bcorner]))
-        inb = np.flatnonzero(np.isin(sf, rebuild))
-        g2, v2, src2 = arr.build_graph(np.concatenate([sf[inb], bf]), np.concatenate([q0[inb], b0]),
-                                       np.concatenate([q1[inb], b1]),
+        inb = np.flatnonzero(np.isin(sf, pending))
+        ib = np.flatnonzero(np.isin(bf, pending))
+        g2, v2, src2 = arr.build_graph(np.concatenate([sf[inb], bf[ib]]), np.concatenate([q0[inb], b0[ib]]),
+                                       np.concatenate([q1[inb], b1[ib]]),
                                        edge_splits=(verts.split_edge[fix], verts.split_t[fix]),
                                        sources=True)
         old_id = _first_pass_split(verts, v2)
         new_e = np.unique(v2.split_edge[old_id < 0])
-        others = np.setdiff1d(sc.corner_face[np.isin(sc.corner_edge, new_e)], rebuild)
+        graph, verts, cyc, (map1, map2) = _splice(arr, graph, verts, cyc, pending, g2, v2,
+                                                  arr.cycles(g2, v2), old_id)
+        # sources: the earlier builds' outside the rebuilt faces, this one's on segments (not
+        # bridges), both in the spliced ids
+        keep1 = ~np.isin(src[0], pending)
+        keep2 = src2[3] < len(inb)
+        src = tuple(np.concatenate([a[keep1], b[keep2]]) for a, b in zip(
+            (src[0], map1(src[1]), map1(src[2]), src[3]),
+            (src2[0], map2[src2[1]], map2[src2[2]], inb[np.minimum(src2[3], len(inb) - 1)]),
+            strict=True))
+        # (a face without segments is no arrangement: its outline takes the splits on its edges)
+        others = np.setdiff1d(sc.corner_face[np.isin(sc.corner_edge, new_e)], pending)
+        others = others[np.isin(others, sf)]
         if others.size == 0:
-            graph, verts, cyc, (map1, map2) = _splice(arr, graph, verts, cyc, rebuild, g2, v2,
-                                                      arr.cycles(g2, v2), old_id)
-            # sources: the first build's outside the rebuilt faces, the second's on segments
-            # (not bridges), both in the spliced ids
-            keep1 = ~np.isin(src[0], rebuild)
-            keep2 = src2[3] < len(inb)
-            src = tuple(np.concatenate([a[keep1], b[keep2]]) for a, b in zip(
-                (src[0], map1(src[1]), map1(src[2]), src[3]),
-                (src2[0], map2[src2[1]], map2[src2[2]], inb[np.minimum(src2[3], len(inb) - 1)]),
-                strict=True))
             break
-        rebuild = np.union1d(rebuild, others)
+        pending = others
     else:  # not settled: build every face again, with the bridges
         graph, verts, src = arr.build_graph(np.concatenate([sf, bf]), np.concatenate([q0, b0]),
                                             np.concatenate([q1, b1]), sources=True)

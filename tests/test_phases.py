@@ -237,6 +237,84 @@ def test_faces_with_islands_are_built_again_alone(monkeypatch):
     assert res.n_faces == full.n_faces and len(res.vertices) == len(full.vertices)
 
 
+def test_a_bridge_that_splits_a_shared_edge_builds_that_neighbour_alone(monkeypatch):
+    """When a bridge ends on an edge shared with a neighbour, at a point where the first build
+    put no split, the neighbour is built again alone with that split kept (not with the face
+    of the island again): no T-junction on the edge, and the same lit areas as building every
+    face again."""
+    from robust_skeleton import regions as R
+    from robust_skeleton.arrangement import Arrangement
+    from robust_skeleton.tolerances import Tolerances
+
+    b = Builder().grid(0, 0, 8, 2, 4, 1)
+    _plate(b, 0.5, 0.5, 1.5, 1.5, 1.0)  # an island in the first quad
+    _plate(b, 1.7, 0.2, 2.5, 0.4, 2.0)  # a shadow across the edge x = 2 to the second quad
+    real_bridges = R._bridges
+
+    def to_the_shared_edge(arr, cyc, verts, bad):
+        bf, b0, b1 = real_bridges(arr, cyc, verts, bad)
+        sc = arr.scene
+        c = sc.face_offsets[0] + np.arange(sc.face_sizes[0])
+        on_x2 = c[np.isclose(sc.vertices[sc.corner_verts[c], 0], 2.0)]
+        b1 = b1.copy()
+        b1[np.argmax(b0[:, 0])] = arr.c2d[on_x2].mean(0)  # the right bridge ends at (2, 1)
+        return bf, b0, b1
+
+    monkeypatch.setattr(R, "_bridges", to_the_shared_edge)
+    built = []
+    real = Arrangement.build_graph
+
+    def counting(self, seg_face, *a, **kw):
+        built.append(np.unique(seg_face).tolist())
+        return real(self, seg_face, *a, **kw)
+
+    monkeypatch.setattr(Arrangement, "build_graph", counting)
+    sc, res = _judge(b, DOWN)
+    assert built == [[0, 1], [0], [1]]
+    assert not t_junctions(sc.vertices, sc.face_offsets, sc.corner_verts, res)
+    on_edge = np.isclose(res.vertices[:, 0], 2.0) & np.isclose(res.vertices[:, 1], 1.0)
+    assert on_edge.sum() == 1  # the bridge's end, one vertex of both quads
+    used = np.unique(res.corner_verts[np.isin(res.source_face, [0, 1]).repeat(np.diff(res.face_offsets))])
+    assert np.flatnonzero(on_edge)[0] in used
+    built.clear()
+    monkeypatch.setattr(Tolerances, "rebuild_rounds", 0)  # every face built again
+    _, full = _judge(b, DOWN)
+    lit = np.bincount(res.source_face, res.face_areas() * res.lit, minlength=sc.n_faces)
+    lit_full = np.bincount(full.source_face, full.face_areas() * full.lit, minlength=sc.n_faces)
+    assert np.allclose(lit, lit_full, rtol=0, atol=1e-12)
+
+
+def test_splits_that_must_stay_are_never_merged():
+    """A face built again keeps every split that its neighbours hold on their shared edge: two
+    such splits 1.5 eps apart stay two vertices when a segment of the face ends between them
+    (within eps of both: the chain would merge them); else the neighbour keeps a vertex that
+    the face lost (a crack). A segment ending within eps of the edge's start joins the start."""
+    from robust_skeleton.arrangement import Arrangement
+
+    b = Builder().grid(0, 0, 4, 2, 2, 1)  # two welded quads, sharing the edge x = 2
+    V, F = b.arrays()
+    sc = Scene.from_polygons(V, F)
+    eps = 1e-3
+    E = sc.edges
+    x = sc.vertices[:, 0]
+    e = int(np.flatnonzero(np.isclose(x[E[:, 0]], 2) & np.isclose(x[E[:, 1]], 2))[0])
+    P0, P1 = sc.vertices[E[e, 0]], sc.vertices[E[e, 1]]
+    L = float(np.linalg.norm(P1 - P0))
+    fixed = np.array([1.5 * eps / L, 0.5, 0.5 + 1.5 * eps / L])
+    o, ax, ay = sc.face_frame
+
+    def xy(P):
+        return np.array([(P - o[0]) @ ax[0], (P - o[0]) @ ay[0]])
+
+    inner = xy(np.array([1.0, 1.0, 0.0]))
+    ends = [xy(P0 + (P1 - P0) * t) for t in (0.75 * eps / L, 0.5 + 0.75 * eps / L)]
+    arr = Arrangement(sc, eps)
+    _, verts = arr.build_graph(np.zeros(2, np.int64), np.array([inner, inner]), np.array(ends),
+                               edge_splits=(np.full(3, e), fixed))
+    on_e = np.sort(verts.split_t[verts.split_edge == e])
+    assert on_e.tolist() == fixed.tolist()
+
+
 def test_blocker_fan_grid_finds_every_nearby_triangle():
     """The grids of the blocker fan (one per triangle size class) return exactly the triangles
     whose boxes come within r of each query point, as a brute-force comparison of all boxes does,
