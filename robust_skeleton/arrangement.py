@@ -169,7 +169,7 @@ class Arrangement:
             seg_face, q0, q1, faces, k, bc)
         nb = len(bc)
         onb = rec_item < nb  # records on a boundary item
-        cl_e, cl_vid, split_e, split_t, pid_final = self._edge_vertices(
+        cl_e, cl_vid, split_e, split_t, pid_final, shift_b = self._edge_vertices(
             bc, rec_item[onb], rec_t[onb], rec_pid[onb], len(pt_face), edge_splits, pt_xy)
         # corners are original vertices
         pid_final[corner_pid] = sc.corner_verts[bc]
@@ -191,6 +191,13 @@ class Arrangement:
         verts = Vertices(n0, split_e, split_t, pt_face[rest[first]], pt_xy[rest[first]])
         cr = ~onb
         on_constraints = (it_face[rec_item[cr]], rec_item[cr], rec_t[cr], pid_final[rec_pid[cr]])
+        # the vertices that merging (or the boundary) moved some point of: only sub-edges with
+        # such an end can cross another one without meeting it
+        moved_v = np.zeros(verts.n, bool)
+        shift = U.norm(pt_xy[rest] - pt_xy[rest[first]][inv.ravel()])
+        moved_v[pid_final[rest[shift > 1e-6 * eps]]] = True
+        moved_v[pid_final[shift_b > 1e-6 * eps]] = True  # points put on a face's boundary
+        del shift, shift_b
         # memory: what is no longer needed goes before the sub-edges are made (the forest's peak)
         del pt_face, pt_xy, lab, inv, rest, rec_item, rec_t, rec_pid, onb, cr
         su, sv, sface, sitem = self._constraint_edges(verts, *on_constraints)
@@ -204,8 +211,11 @@ class Arrangement:
         bu, bv = cl_vid[j], cl_vid[j + 1]
         bface = sc.corner_face[bc][rr]
         # merging moved points: split the constraint sub-edges at the vertices now within eps
-        sface, su, sv, sitem = split_at_near_vertices(verts, sc, self.c2d, eps, sface, su, sv, sitem,
-                                                      (np.r_[bface, bface], np.r_[bu, bv]))
+        sface, su, sv, sitem, bent = split_at_near_vertices(
+            verts, sc, self.c2d, eps, sface, su, sv, sitem, (np.r_[bface, bface], np.r_[bu, bv]))
+        # and where two still cross (a sub-edge bent to a vertex merged a few eps away)
+        verts, sface, su, sv, sitem = split_at_crossings(verts, sc, self.c2d, eps, sface, su, sv, sitem,
+                                                         bent | moved_v[su] | moved_v[sv])
         gface = np.concatenate([bface, sface])
         gu = np.concatenate([bu, su])
         gv = np.concatenate([bv, sv])
@@ -370,8 +380,9 @@ class Arrangement:
     def _edge_vertices(self, bc, r_item, r_t, r_pid, n_pts, edge_splits, pt_xy):
         """Boundary splits, global per scene edge and shared by every face using that edge, from
         the records on boundary items: the clusters of each edge (edge, output vertex id, sorted
-        along the edges), the split vertices (edge, t), and the output id of every point on a
-        boundary (-1 for the others; ``pt_xy``: the points, in their faces' frames)."""
+        along the edges), the split vertices (edge, t), the output id of every point on a
+        boundary (-1 for the others; ``pt_xy``: the points, in their faces' frames) and how far
+        each point is from it (0 for the others)."""
         sc, eps = self.scene, self.eps
         bcorner = bc[r_item]
         eid = sc.corner_edge[bcorner]
@@ -438,7 +449,9 @@ class Arrangement:
         o2 = np.lexsort((cand, dist, r_pid))
         first = o2[G.group_starts(r_pid[o2])]
         pid_final[r_pid[first]] = cand[first]
-        return cl_e, cl_vid, cl_e[is_split], cl_t[is_split], pid_final
+        shift = np.zeros(n_pts)
+        shift[r_pid[first]] = dist[first]
+        return cl_e, cl_vid, cl_e[is_split], cl_t[is_split], pid_final, shift
 
     def _constraint_edges(self, verts: Vertices, c_face, c_item, c_t, c_pid):
         """Sub-edges (u, v, face, item) of the constraints, from the records on them (face, item,
@@ -692,6 +705,26 @@ def points_near_segments(face, xy, sf, q0, q1, tol,
     return np.concatenate(out_p), np.concatenate(out_s), np.concatenate(out_t)
 
 
+def _split_chains(face, u, v, item, js, t, w):
+    """Sub-edges (face, u, v, item) with sub-edge ``js[k]`` split at vertex ``w[k]``, parameter
+    ``t[k]`` along it: each split sub-edge becomes the chain u, its vertices in order along it,
+    v (the split ones last). Returns (face, u, v, item, whether each came from a split)."""
+    sp = np.unique(js)
+    rj = np.r_[sp, sp, js]
+    rw = np.r_[u[sp], v[sp], w]
+    o = np.lexsort((np.r_[np.zeros(len(sp)), np.ones(len(sp)), t], rj))
+    rj, rw = rj[o], rw[o]
+    nxt = np.flatnonzero(rj[1:] == rj[:-1])
+    g, a_, b_ = rj[nxt], rw[nxt], rw[nxt + 1]
+    rest = np.ones(len(u), bool)
+    rest[sp] = False
+    ok = a_ != b_
+    face = np.concatenate([face[rest], face[g][ok]])
+    item = np.concatenate([item[rest], item[g][ok]])
+    u, v = np.concatenate([u[rest], a_[ok]]), np.concatenate([v[rest], b_[ok]])
+    return face, u, v, item, np.r_[np.zeros(int(rest.sum()), bool), np.ones(int(ok.sum()), bool)]
+
+
 def split_at_near_vertices(verts: Vertices, sc: Scene, c2d, eps: float, face, u, v, item, others,
                            rounds: int = 8):
     """Constraint sub-edges (face, u, v, item) split at every vertex of their face that lies
@@ -701,7 +734,8 @@ def split_at_near_vertices(verts: Vertices, sc: Scene, c2d, eps: float, face, u,
     the sub-edge to it crossed the line it should have ended on): unsplit, the faces' cycles
     cross each other and a shadow outline falls out of every piece. ``others``: (face, vertex
     id) of the faces' other vertices (boundary sub-edges' ends). Repeats, on the sub-edges a
-    split made, while splits find more, up to ``rounds``."""
+    split made, while splits find more, up to ``rounds``. Also returns which sub-edges a split
+    made (they no longer lie on their item)."""
     pf = np.concatenate([face, face, others[0]])
     pv = np.concatenate([u, v, others[1]])
     nv = np.int64(verts.n + 1)
@@ -709,6 +743,7 @@ def split_at_near_vertices(verts: Vertices, sc: Scene, c2d, eps: float, face, u,
     pf, pv = pk // nv, pk % nv  # every vertex of the faces, once (splits add none)
     pxy = pt_xy_of(verts, sc, pf, pv, c2d)
     fresh = np.ones(len(u), bool)  # the sub-edges not checked yet: all, then those a split made
+    bent = np.zeros(len(u), bool)
     for _ in range(rounds):
         js_all = np.flatnonzero(fresh)
         if not js_all.size:
@@ -726,20 +761,112 @@ def split_at_near_vertices(verts: Vertices, sc: Scene, c2d, eps: float, face, u,
         js, t, w = js[keep], t[keep], w[keep]
         if not js.size:
             break
-        # each split sub-edge becomes the chain u, its vertices in order along it, v: the
-        # consecutive records (sub-edge, parameter, vertex) of each, as the first build's
-        sp = np.unique(js)
-        rj = np.r_[sp, sp, js]
-        rw = np.r_[u[sp], v[sp], w]
-        o = np.lexsort((np.r_[np.zeros(len(sp)), np.ones(len(sp)), t], rj))
-        rj, rw = rj[o], rw[o]
-        nxt = np.flatnonzero(rj[1:] == rj[:-1])
-        g, a_, b_ = rj[nxt], rw[nxt], rw[nxt + 1]
         rest = np.ones(len(u), bool)
-        rest[sp] = False
-        ok = a_ != b_
-        face = np.concatenate([face[rest], face[g][ok]])
-        item = np.concatenate([item[rest], item[g][ok]])
-        u, v = np.concatenate([u[rest], a_[ok]]), np.concatenate([v[rest], b_[ok]])
-        fresh = np.r_[np.zeros(int(rest.sum()), bool), np.ones(int(ok.sum()), bool)]
-    return face, u, v, item
+        rest[js] = False
+        face, u, v, item, fresh = _split_chains(face, u, v, item, js, t, w)
+        bent = np.r_[bent[rest], np.ones(int(fresh.sum()), bool)]
+    return face, u, v, item, bent
+
+
+def sub_edge_crossings(face, A0, A1, ends, cand, tol: float):
+    """Pairs (i, j, t along i, u along j), i < j, one of them in ``cand``, of 2-D sub-edges
+    (face, A0, A1) of one face, with no end vertex in common (``ends``: their (u, v) ids), that
+    cross properly: each one's ends lie farther than ``tol`` from the other's line, on both
+    sides (broad phase: a grid per face over its candidates' box, which sees the other
+    sub-edges' parts in that box)."""
+    z = np.zeros(0, dtype=np.int64)
+    if not len(cand):
+        return z, z, np.zeros(0), np.zeros(0)
+    nf = int(face.max()) + 1
+    fc = face[cand]
+    lo, hi = G.group_box(np.r_[fc, fc], np.r_[A0[cand], A1[cand]], nf)
+    # the other sub-edges of the candidates' faces, clipped to their box (tol-grown)
+    on = np.zeros(nf, bool)
+    on[fc] = True
+    oth = np.flatnonzero(on[face])
+    g0, g1, alive = U.clip_segments_2d(A0[oth], A1[oth], lo[face[oth]] - tol, hi[face[oth]] + tol)
+    oth, g0, g1 = oth[alive], g0[alive], g1[alive]
+    n_c = np.bincount(fc, minlength=nf)
+    h = np.maximum((hi - lo).max(axis=1) / np.maximum(np.ceil(np.sqrt(n_c)), 1), 4 * tol)
+    org = lo - tol
+    fo = face[oth]
+    s, ix, iy = U.segment_cells_2d(g0, g1, org[fo], h[fo], np.full(len(oth), tol))
+    bounds = (nf, int(U.GRID_M), int(U.GRID_M))
+    ks = G.pack_keys(fo[s], ix, iy, bounds=bounds)
+    o = np.argsort(ks, kind="stable")
+    ks, s = ks[o], oth[s[o]]
+    del o, ix, iy, g0, g1, fo
+    cell, start = np.unique(ks, return_index=True)
+    size = np.diff(np.r_[start, len(ks)])
+    c, cx, cy = U.segment_cells_2d(A0[cand], A1[cand], org[fc], h[fc], np.full(len(cand), tol))
+    kc = G.pack_keys(fc[c], cx, cy, bounds=bounds)
+    at = np.minimum(np.searchsorted(cell, kc), len(cell) - 1)
+    hit = cell[at] == kc
+    c, at = c[hit], at[hit]
+    first, cnt = start[at], size[at]
+    # the pair tests gather 1-D arrays: ends' ids, boxes, coordinates
+    u, v = ends
+    xlo, xhi = np.minimum(A0[:, 0], A1[:, 0]), np.maximum(A0[:, 0], A1[:, 0])
+    ylo, yhi = np.minimum(A0[:, 1], A1[:, 1]), np.maximum(A0[:, 1], A1[:, 1])
+    p0x, p0y, p1x, p1y = A0[:, 0], A0[:, 1], A1[:, 0], A1[:, 1]
+    out = [(z, z, np.zeros(0), np.zeros(0))]
+    for sl in G.weight_chunks(cnt, 1_000_000):
+        k = cnt[sl]
+        i = cand[np.repeat(c[sl], k)]
+        j = s[first[sl].repeat(k) + G.ragged_arange(k)]
+        keep = (xlo[i] <= xhi[j]) & (xlo[j] <= xhi[i])
+        i, j = i[keep], j[keep]
+        keep = (ylo[i] <= yhi[j]) & (ylo[j] <= yhi[i])
+        i, j = i[keep], j[keep]
+        ui, vi, uj, vj = u[i], v[i], u[j], v[j]
+        keep = (ui != uj) & (ui != vj) & (vi != uj) & (vi != vj)
+        i, j = i[keep], j[keep]
+        ax, ay, bx, by = p0x[i], p0y[i], p0x[j], p0y[j]
+        dax, day, dbx, dby = p1x[i] - ax, p1y[i] - ay, p1x[j] - bx, p1y[j] - by
+        ta, tb = tol * np.sqrt(dax * dax + day * day), tol * np.sqrt(dbx * dbx + dby * dby)
+        o1 = dax * (by - ay) - day * (bx - ax)
+        o2 = dax * (by + dby - ay) - day * (bx + dbx - ax)
+        o3 = dbx * (ay - by) - dby * (ax - bx)
+        o4 = dbx * (ay + day - by) - dby * (ax + dax - bx)
+        ok = np.flatnonzero((np.minimum(o1, o2) < -ta) & (np.maximum(o1, o2) > ta)
+                            & (np.minimum(o3, o4) < -tb) & (np.maximum(o3, o4) > tb))
+        i, j, o1, o2, o3, o4 = i[ok], j[ok], o1[ok], o2[ok], o3[ok], o4[ok]
+        out.append((i, j, o3 / (o3 - o4), o1 / (o1 - o2)))
+    i, j, t, w = (np.concatenate(x) for x in zip(*out, strict=True))
+    # each pair once, i < j (a pair meets in several cells, and twice when both are candidates)
+    sw = i > j
+    i, j, t, w = np.where(sw, j, i), np.where(sw, i, j), np.where(sw, w, t), np.where(sw, t, w)
+    _, one = np.unique(i * np.int64(len(face)) + j, return_index=True)
+    return i[one], j[one], t[one], w[one]
+
+
+def split_at_crossings(verts: Vertices, sc: Scene, c2d, eps: float, face, u, v, item, moved):
+    """Constraint sub-edges (face, u, v, item) split where two of them cross, one of them
+    ``moved`` (an end moved by merging, or bent at a near vertex): a sub-edge bent to a merged
+    vertex can pass across another one (where near-parallel lines of several steps cross one
+    line, merging chains their crossings into one vertex a few eps along it), and the faces'
+    cycles then leave a shadow outline in no piece. Each crossing becomes a vertex of both (an
+    end within 1e-3 eps of it takes its place). Returns (vertices with the new interior points,
+    face, u, v, item)."""
+    cand = np.flatnonzero(moved)
+    if not cand.size:
+        return verts, face, u, v, item
+    A0 = pt_xy_of(verts, sc, face, u, c2d)
+    A1 = pt_xy_of(verts, sc, face, v, c2d)
+    i, j, ti, tj = sub_edge_crossings(face, A0, A1, (u, v), cand, 1e-6 * eps)
+    if not i.size:
+        return verts, face, u, v, item
+    X = A0[i] + (A1[i] - A0[i]) * ti[:, None]
+    # an end within 1e-3 eps of the crossing is the crossing (no sliver edge)
+    ends = np.stack([u[i], v[i], u[j], v[j]], axis=1)
+    d = np.stack([U.norm(X - A0[i]), U.norm(X - A1[i]), U.norm(X - A0[j]), U.norm(X - A1[j])], axis=1)
+    near = np.argmin(d, axis=1)
+    snap = d[np.arange(len(i)), near] <= 1e-3 * eps
+    nid = verts.n + np.cumsum(~snap) - 1
+    w = np.where(snap, ends[np.arange(len(i)), near], nid)
+    verts = Vertices(verts.n_orig, verts.split_edge, verts.split_t,
+                     np.r_[verts.inner_face, face[i][~snap]], np.r_[verts.inner_xy, X[~snap]])
+    js, t, ww = np.r_[i, j], np.r_[ti, tj], np.r_[w, w]
+    keep = (ww != u[js]) & (ww != v[js])
+    face, u, v, item, _ = _split_chains(face, u, v, item, js[keep], t[keep], ww[keep])
+    return verts, face, u, v, item

@@ -315,6 +315,52 @@ def test_splits_that_must_stay_are_never_merged():
     assert on_e.tolist() == fixed.tolist()
 
 
+def _crossing_pairs(A, B, u, v):
+    """Pairs of 2-D edges (A[i], B[i]) that cross properly (no shared vertex id; brute force)."""
+    def orient(a, b, c):
+        return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+
+    out = []
+    for i in range(len(A)):
+        for j in range(i + 1, len(A)):
+            if len({u[i], v[i], u[j], v[j]}) == 4 and (
+                    orient(A[i], B[i], A[j]) * orient(A[i], B[i], B[j]) < 0
+                    and orient(A[j], B[j], A[i]) * orient(A[j], B[j], B[i]) < 0):
+                out.append((i, j))
+    return out
+
+
+def test_sub_edges_bent_by_merging_are_split_where_they_cross():
+    """Near-parallel lines 0.9 eps apart cross a line that ends just beside them: merging chains
+    their five crossings into that end, 4.5 eps along the line, so the farthest one's sub-edge
+    bends to it and passes across a nearer one's, between its vertices (the 20 x 20 city's day,
+    14:30: a piece on both sides of the shadow line). No two sub-edges of the split cross."""
+    from robust_skeleton.arrangement import Arrangement, pt_xy_of
+
+    sc = Scene.from_polygons(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float), [[0, 1, 2, 3]])
+    eps = 1e-3
+    o, ax, ay = sc.face_frame
+
+    def xy(x, y):
+        d = np.array([x, y, 0.0]) - o[0]
+        return np.array([d @ ax[0], d @ ay[0]])
+
+    segs = [((1, 0.5), (0.5, 0.5)), ((0.5, 0.5), (0.5, 0))]
+    for k in (1, 2, 4):  # full height
+        segs.append(((0.5 + 0.9 * eps * k, 0), (0.5 + 0.9 * eps * k, 1)))
+    for k, y in ((3, 0.45), (5, 0.3)):  # two segments each, meeting at y
+        x = 0.5 + 0.9 * eps * k
+        segs += [((x, 0), (x, y)), ((x, y), (x, 1))]
+    arr = Arrangement(sc, eps)
+    graph, verts = arr.build_graph(np.zeros(len(segs), np.int64), np.array([xy(*a) for a, _ in segs]),
+                                   np.array([xy(*b) for _, b in segs]))
+    A = pt_xy_of(verts, sc, graph.face, graph.u, arr.c2d)
+    B = pt_xy_of(verts, sc, graph.face, graph.v, arr.c2d)
+    assert _crossing_pairs(A, B, graph.u, graph.v) == []
+    cyc = arr.cycles(graph, verts)
+    assert np.isclose(cyc.cyc_area[cyc.cyc_area > 0].sum(), 1.0)
+
+
 def test_blocker_fan_grid_finds_every_nearby_triangle():
     """The grids of the blocker fan (one per triangle size class) return exactly the triangles
     whose boxes come within r of each query point, as a brute-force comparison of all boxes does,

@@ -361,10 +361,10 @@ def test_shared_edge_ends_follow_their_keys(monkeypatch):
     assert np.abs(xy[o][1:] - xy[o][:-1])[same].max() < 1e-12
 
 
-def _bench_city_day_on_face(nx: int, step: int, face: int, n_per_face: int, seed: int):
+def _bench_city_day_on_face(nx: int, step: int, face, n_per_face: int, seed: int):
     """The benchmark's city at nx x nx (bench/scenes.py), its 17-step day (21 March, 8:00 to
-    16:00 every 30 min, London): the pieces of one input face at one step, judged by the oracle
-    (n_per_face samples each). Returns (pieces, samples, wrong)."""
+    16:00 every 30 min, London): the pieces of one input face (or of several) at one step,
+    judged by the oracle (n_per_face samples each). Returns (pieces, samples, wrong)."""
     import importlib.util
     import os
     import types
@@ -377,7 +377,7 @@ def _bench_city_day_on_face(nx: int, step: int, face: int, n_per_face: int, seed
     times, hours = study_times(dt.date(2027, 3, 21), dt.time(8), dt.time(16), 30, 0.0)
     suns = [Sun(tuple(sun_direction(t, 51.5, -0.13))) for t in times]
     r = sun_study(sc, suns, hours).step(step)
-    sel = np.flatnonzero(r.source_face == face)
+    sel = np.flatnonzero(np.isin(r.source_face, face))
     cnt = np.diff(r.face_offsets)[sel]
     corners = np.concatenate([np.arange(r.face_offsets[f], r.face_offsets[f + 1]) for f in sel])
     wall = types.SimpleNamespace(vertices=r.vertices, face_offsets=np.r_[0, np.cumsum(cnt)],
@@ -386,6 +386,18 @@ def _bench_city_day_on_face(nx: int, step: int, face: int, n_per_face: int, seed
     n, bad, _ = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, wall,
                               ("sun", suns[step].direction), n_per_face=n_per_face, seed=seed)
     return len(sel), n, bad
+
+
+def test_sub_edge_bent_across_a_shadow_line_is_split_where_it_crosses():
+    """The 20 x 20 city's day: on four south walls (faces 1638, 1644, 1650, 1656) at 14:30,
+    seven near-parallel lines of other steps cross a line that ends just beside them; merging
+    chained their crossings into that end, 2.6 eps along it, and the farthest one's sub-edge,
+    bent to it, crossed the step's own shadow line between two of its vertices: one piece lay
+    on both sides of the line (5 to 11 wrong of about 20 samples per wall on fb1fc6e, 7 of
+    1,489,543 in the whole-day oracle). The split now cuts crossing sub-edges. Every piece of
+    those faces at 14:30, 20 oracle samples each."""
+    pieces, n, bad = _bench_city_day_on_face(20, 13, [1638, 1644, 1650, 1656], 20, 1)
+    assert pieces > 100 and n > 1300 and bad == 0, (pieces, n, bad)
 
 
 def test_sliver_between_two_steps_lines_takes_its_state_off_the_segment():
