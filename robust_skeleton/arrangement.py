@@ -846,8 +846,8 @@ def split_at_crossings(verts: Vertices, sc: Scene, c2d, eps: float, face, u, v, 
     vertex can pass across another one (where near-parallel lines of several steps cross one
     line, merging chains their crossings into one vertex a few eps along it), and the faces'
     cycles then leave a shadow outline in no piece. Each crossing becomes a vertex of both (an
-    end within 1e-3 eps of it takes its place). Returns (vertices with the new interior points,
-    face, u, v, item)."""
+    end within 1e-3 eps of it takes its place; crossings that close are one). Returns
+    (vertices with the new interior points, face, u, v, item)."""
     cand = np.flatnonzero(moved)
     if not cand.size:
         return verts, face, u, v, item
@@ -862,10 +862,15 @@ def split_at_crossings(verts: Vertices, sc: Scene, c2d, eps: float, face, u, v, 
     d = np.stack([U.norm(X - A0[i]), U.norm(X - A1[i]), U.norm(X - A0[j]), U.norm(X - A1[j])], axis=1)
     near = np.argmin(d, axis=1)
     snap = d[np.arange(len(i)), near] <= 1e-3 * eps
-    nid = verts.n + np.cumsum(~snap) - 1
-    w = np.where(snap, ends[np.arange(len(i)), near], nid)
+    # crossings within 1e-3 eps of each other are one vertex (three sub-edges through one
+    # point cross pairwise at three copies of it: a flat triangle folds the cycles)
+    new = np.flatnonzero(~snap)
+    lab = _merge_close(face[i][new], X[new], 1e-3 * eps)
+    _, first, inv = np.unique(lab, return_index=True, return_inverse=True)
+    w = ends[np.arange(len(i)), near]
+    w[new] = verts.n + inv.ravel()
     verts = Vertices(verts.n_orig, verts.split_edge, verts.split_t,
-                     np.r_[verts.inner_face, face[i][~snap]], np.r_[verts.inner_xy, X[~snap]])
+                     np.r_[verts.inner_face, face[i][new[first]]], np.r_[verts.inner_xy, X[new[first]]])
     js, t, ww = np.r_[i, j], np.r_[ti, tj], np.r_[w, w]
     keep = (ww != u[js]) & (ww != v[js])
     face, u, v, item, _ = _split_chains(face, u, v, item, js[keep], t[keep], ww[keep])

@@ -361,10 +361,11 @@ def test_shared_edge_ends_follow_their_keys(monkeypatch):
     assert np.abs(xy[o][1:] - xy[o][:-1])[same].max() < 1e-12
 
 
-def _bench_city_day_on_face(nx: int, step: int, face, n_per_face: int, seed: int):
+def _bench_city_day(nx: int, checks, n_per_face: int, seed: int) -> list:
     """The benchmark's city at nx x nx (bench/scenes.py), its 17-step day (21 March, 8:00 to
-    16:00 every 30 min, London): the pieces of one input face (or of several) at one step,
-    judged by the oracle (n_per_face samples each). Returns (pieces, samples, wrong)."""
+    16:00 every 30 min, London), one study: for each (step, input faces) of ``checks``, the
+    pieces of those faces at that step judged by the oracle (n_per_face samples each).
+    Returns (pieces, samples, wrong) per check."""
     import importlib.util
     import os
     import types
@@ -376,16 +377,25 @@ def _bench_city_day_on_face(nx: int, step: int, face, n_per_face: int, seed: int
     sc = Scene(*bench_scenes.city(nx, nx, 0))
     times, hours = study_times(dt.date(2027, 3, 21), dt.time(8), dt.time(16), 30, 0.0)
     suns = [Sun(tuple(sun_direction(t, 51.5, -0.13))) for t in times]
-    r = sun_study(sc, suns, hours).step(step)
-    sel = np.flatnonzero(np.isin(r.source_face, face))
-    cnt = np.diff(r.face_offsets)[sel]
-    corners = np.concatenate([np.arange(r.face_offsets[f], r.face_offsets[f + 1]) for f in sel])
-    wall = types.SimpleNamespace(vertices=r.vertices, face_offsets=np.r_[0, np.cumsum(cnt)],
-                                 corner_verts=r.corner_verts[corners], lit=r.lit[sel],
-                                 source_face=r.source_face[sel], eps=r.eps)
-    n, bad, _ = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, wall,
-                              ("sun", suns[step].direction), n_per_face=n_per_face, seed=seed)
-    return len(sel), n, bad
+    study = sun_study(sc, suns, hours)
+    out = []
+    for step, faces in checks:
+        r = study.step(step)
+        sel = np.flatnonzero(np.isin(r.source_face, faces))
+        cnt = np.diff(r.face_offsets)[sel]
+        corners = np.concatenate([np.arange(r.face_offsets[f], r.face_offsets[f + 1]) for f in sel])
+        part = types.SimpleNamespace(vertices=r.vertices, face_offsets=np.r_[0, np.cumsum(cnt)],
+                                     corner_verts=r.corner_verts[corners], lit=r.lit[sel],
+                                     source_face=r.source_face[sel], eps=r.eps)
+        n, bad, _ = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, part,
+                                  ("sun", suns[step].direction), n_per_face=n_per_face, seed=seed)
+        out.append((len(sel), n, bad))
+    return out
+
+
+def _bench_city_day_on_face(nx: int, step: int, face: int, n_per_face: int, seed: int):
+    """:func:`_bench_city_day` for one face at one step: (pieces, samples, wrong)."""
+    return _bench_city_day(nx, [(step, [face])], n_per_face, seed)[0]
 
 
 def test_sub_edge_bent_across_a_shadow_line_is_split_where_it_crosses():
@@ -394,10 +404,14 @@ def test_sub_edge_bent_across_a_shadow_line_is_split_where_it_crosses():
     chained their crossings into that end, 2.6 eps along it, and the farthest one's sub-edge,
     bent to it, crossed the step's own shadow line between two of its vertices: one piece lay
     on both sides of the line (5 to 11 wrong of about 20 samples per wall on fb1fc6e, 7 of
-    1,489,543 in the whole-day oracle). The split now cuts crossing sub-edges. Every piece of
-    those faces at 14:30, 20 oracle samples each."""
-    pieces, n, bad = _bench_city_day_on_face(20, 13, [1638, 1644, 1650, 1656], 20, 1)
-    assert pieces > 100 and n > 1300 and bad == 0, (pieces, n, bad)
+    1,489,543 in the whole-day oracle). The split now cuts crossing sub-edges. And where three
+    sub-edges cross at one point (face 3816 at 11:00), their three crossings are one vertex:
+    as three, a flat triangle folded the cycles (23 wrong at 11:00 and 92 in the whole day on
+    the first version of the cut). Every piece of those faces at those steps, 20 oracle samples
+    each."""
+    walls, wall = _bench_city_day(20, [(13, [1638, 1644, 1650, 1656]), (6, [3816])], 20, 1)
+    assert walls[0] > 100 and walls[1] > 1300 and walls[2] == 0, walls
+    assert wall[0] > 60 and wall[1] > 1000 and wall[2] == 0, wall
 
 
 def test_sliver_between_two_steps_lines_takes_its_state_off_the_segment():
