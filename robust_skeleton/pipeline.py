@@ -40,7 +40,7 @@ from .regions import (
 )
 from .result import ShadowResult
 from .scene import Scene
-from .skeleton import Segments, build_skeleton, edge_sides, node_blockers
+from .skeleton import Segments, build_skeleton, edge_sides, join_collinear, node_blockers
 from .tolerances import Tolerances
 
 DEFAULT_EPS_RELATIVE = 1e-5
@@ -171,11 +171,13 @@ def _pieces(scene: Scene, lights: list, eps: float, timer, validate_nodes: bool 
             counts["valid_nodes"] = int(node_blockers(sks[0], scene, lights[0], eps, tracer).valid.sum())
     with timer("split"):
         arr = Arrangement(scene, eps)
+        # the split sees each light's collinear pieces end to end as one segment
+        joined = U.parallel_map(lambda s: join_collinear(scene, s, eps), segs_l)
         if len(lights) == 1:
-            sf, q0, q1 = segments_2d(scene, segs_l[0], eps)
+            sf, q0, q1 = segments_2d(scene, joined[0], eps)
             graph, verts, cyc, island_faces = split_faces(arr, sf, q0, q1)
         else:
-            segs, member = _union(segs_l)
+            segs, member = _union(joined)
             sf, q0, q1, kept = segments_2d(scene, segs, eps, with_index=True)
             graph, verts, cyc, island_faces, src = split_faces(arr, sf, q0, q1, sources=True)
             # the union's segment of each sub-edge, then each light's sub-edges
@@ -194,7 +196,7 @@ def _pieces(scene: Scene, lights: list, eps: float, timer, validate_nodes: bool 
             def step(k):  # each step's flags are its own: the steps run side by side
                 timer.report("classify", k, len(lights))
                 return _classify_step(scene, lights[k], eps, tracer, regions, verts, arr,
-                                      sides_l[k], segs_l[k], shared, on_light[k])
+                                      sides_l[k], segs_l[k], shared, on_light[k], joined[k])
 
             for k, (lit_k, nf, nc) in enumerate(U.parallel_map(step, range(len(lights)))):
                 lit[:, k] = lit_k
@@ -321,7 +323,7 @@ def _sub_edges_per_light(src, kept, member, n_union, n_faces, verts) -> list:
 
 
 def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, shared: _Shared,
-                   on_keys):
+                   on_keys, joined=None):
     """Lit flags of the overlay's pieces under one light of several, classifying each of the
     light's own cells once. The state changes only across the light's segments, so:
     - a face that receives none of them is classified once, as a whole;
@@ -336,7 +338,9 @@ def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, 
       that is not on the segment, through a chain of slivers if need be; across an edge on the
       segment only when all its edges are.
     Neighbour pairs for the classifier's cross-checks are the pieces' pairs, mapped to cells."""
-    sf, q0, q1 = segments_2d(scene, segs, eps)
+    # the faces with segments and the ends near them: from the pieces as the split joined them
+    # (the same points, fewer segments); the smooth edges from the pieces themselves
+    sf, q0, q1 = segments_2d(scene, segs if joined is None else joined, eps)
     has = np.zeros(scene.n_faces, bool)
     has[sf] = True
     own_mask = has[regions.face]

@@ -84,6 +84,84 @@ class Segments:
     p1: np.ndarray
 
 
+def join_collinear(scene: Scene, segs: Segments, eps: float) -> Segments:
+    """The segments with those of one face that lie on one line (every end within
+    ``Tolerances.collinear`` of the longest one's line) and touch or overlap joined into one,
+    from the lowest end to the highest along it, for the split: an arc cut at its nodes casts
+    its pieces end to end on one line (about half of all segments), and the split's cost grows
+    with them. The classifier keeps the pieces (a piece a few eps long near a face's edge marks
+    that edge as one a boundary runs along). A segment joined to none is returned as it was."""
+    n = len(segs.face)
+    if n < 2:
+        return segs
+    tol = Tolerances(eps).collinear
+    o, ax, ay = scene.face_frame
+    f = segs.face
+
+    def to2d(P):
+        d = P - o[f]
+        return np.stack([U.rowdot(d, ax[f]), U.rowdot(d, ay[f])], axis=1)
+
+    q0, q1 = to2d(segs.p0), to2d(segs.p1)
+    d = q1 - q0
+    L = U.norm(d)
+    u = d / np.maximum(L, 1e-300)[:, None]
+    u[(u[:, 0] < 0) | ((u[:, 0] == 0) & (u[:, 1] < 0))] *= -1.0
+    # candidates: one face, one direction (rounded: axis-aligned lines stay in one bucket),
+    # and offsets along a chain of gaps no wider than 1e3 x the tolerance (a line cut by a
+    # bucket's border is joined on each side of it only: fewer joins, never a wrong one)
+    ka = np.round(np.arctan2(u[:, 1], u[:, 0]) * 1e7)
+    c = q0[:, 0] * u[:, 1] - q0[:, 1] * u[:, 0]
+    oc = np.lexsort((c, ka, f))
+    fo, ko, cs = f[oc], ka[oc], c[oc]
+    cut = np.r_[True, (fo[1:] != fo[:-1]) | (ko[1:] != ko[:-1]) | (cs[1:] - cs[:-1] > 1e3 * tol)]
+    kc = np.empty(n)
+    kc[oc] = np.cumsum(cut)
+    # each bucket's longest segment gives the line; the segments of the bucket off that line
+    # (another line less than the bucket apart) try again among themselves, for a few rounds
+    gid = np.arange(n) + n  # a segment on no line found: a line of its own
+    ref = np.arange(n)
+    pending = L > 0
+    for _ in range(3):
+        idx = np.flatnonzero(pending)
+        if not idx.size:
+            break
+        order = idx[np.lexsort((-L[idx], kc[idx], ka[idx], f[idx]))]
+        fs, kas, kcs = f[order], ka[order], kc[order]
+        head = np.r_[True, (fs[1:] != fs[:-1]) | (kas[1:] != kas[:-1]) | (kcs[1:] != kcs[:-1])]
+        r = order[np.flatnonzero(head)][np.cumsum(head) - 1]
+        rr0, rur = q0[r], u[r]
+        on = (np.abs(U.cross2(q0[order] - rr0, rur)) <= tol) & (np.abs(U.cross2(q1[order] - rr0, rur)) <= tol)
+        gid[order[on]], ref[order[on]] = r[on], r[on]
+        pending[order[on]] = False
+    r0, ur = q0[ref], u[ref]
+    t0, t1 = U.rowdot(q0 - r0, ur), U.rowdot(q1 - r0, ur)
+    a, b = np.minimum(t0, t1), np.maximum(t0, t1)
+    o2 = np.lexsort((a, gid))
+    g2, a2 = gid[o2], a[o2]
+    # the highest end so far in each line, through ranks of b (a cumulative max that starts
+    # again at every line: the line's id dominates the key)
+    rank = np.empty(n, np.int64)
+    by_b = np.argsort(b[o2], kind="stable")
+    rank[by_b] = np.arange(n)
+    key = np.unique(g2, return_inverse=True)[1].ravel().astype(np.int64) * n + rank
+    run = np.maximum.accumulate(key)
+    prev_hi = b[o2][by_b[run % n]]
+    new = np.r_[True, (g2[1:] != g2[:-1]) | (a2[1:] > prev_hi[:-1] + tol)]
+    chain = np.cumsum(new) - 1
+    starts = np.flatnonzero(new)
+    ends = np.r_[starts[1:], n] - 1
+    lo_seg = o2[starts]  # the segment whose low end starts the chain
+    hi_seg = o2[by_b[run[ends] % n]]  # the one that reaches its highest end
+    single = np.bincount(chain, minlength=len(starts)) == 1
+    P_lo = np.where((t0[lo_seg] <= t1[lo_seg])[:, None], segs.p0[lo_seg], segs.p1[lo_seg])
+    P_hi = np.where((t1[hi_seg] >= t0[hi_seg])[:, None], segs.p1[hi_seg], segs.p0[hi_seg])
+    p0 = np.where(single[:, None], segs.p0[lo_seg], P_lo)
+    p1 = np.where(single[:, None], segs.p1[lo_seg], P_hi)
+    keep = np.argsort(lo_seg, kind="stable")  # in the segments' order
+    return Segments(f[lo_seg][keep], p0[keep], p1[keep])
+
+
 # ----------------------------------------------------------------- silhouettes
 def edge_sides(scene: Scene, light, eps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per welded edge: its representative scene edge, and how many of its faces lie on the +

@@ -83,6 +83,13 @@ class Tolerances:
         return 4.0 * self.eps / np.maximum(cos, self.min_receiver_cos)
 
     @property
+    def collinear(self) -> float:
+        """Boundary segments of one face whose ends all lie this close to one line, end to end or
+        overlapping, are one segment (an arc cut at its nodes casts its pieces on one line):
+        far below what the split resolves, far above rounding."""
+        return 1e-6 * self.eps
+
+    @property
     def flat_area(self) -> float:
         """Cycles and pieces with less area than this are numerically flat (rounding), not real."""
         return (1e-3 * self.eps) ** 2

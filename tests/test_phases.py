@@ -870,3 +870,52 @@ def test_clip_segments_2d_keeps_the_part_in_the_box():
         ts = t[inb[i]] * L2[r]
         if ts.size:
             assert ts.min() >= lo_t[r] - 1e-9 and ts.max() <= hi_t[r] + 1e-9
+
+
+def test_collinear_pieces_are_joined_for_the_split():
+    """skeleton.join_collinear: the pieces of one line on one face (an arc cut at its nodes),
+    end to end or overlapping, in any order and sense, become one segment over the same points;
+    a piece past a gap on that line, a line 1e-3 eps beside it, and the same line on another
+    face stay apart. Checked point by point: every point of the output lies on an input segment
+    and every input point on an output segment (within the tolerance)."""
+    from robust_skeleton.grouping import point_segment_distance
+    from robust_skeleton.skeleton import Segments, join_collinear
+
+    b = Builder().quad([0, 0, 0], [4, 0, 0], [4, 4, 0], [0, 4, 0])
+    b.quad([0, 0, 1], [4, 0, 1], [4, 4, 1], [0, 4, 1])
+    V, F = b.arrays()
+    sc = Scene.from_polygons(V, F)
+    eps = 1e-4
+    rng = np.random.default_rng(3)
+    d = np.array([0.8, 0.6, 0.0])
+    cuts = np.sort(rng.uniform(0.2, 3.0, 7))
+    ts = np.r_[0.1, cuts, 3.2]
+    pieces = [(ts[i], ts[i + 1] + (0.05 if i == 3 else 0.0)) for i in range(len(ts) - 1)]  # one overlap
+    o = np.array([0.3, 0.5, 0.0])
+    P0 = [o + a * d for a, _ in pieces]
+    P1 = [o + c * d for _, c in pieces]
+    nrm = np.array([-0.6, 0.8, 0.0])
+    P0 += [o + 3.5 * d, o + 1e-3 * eps * nrm + 0.5 * d, o + [0, 0, 1] + 0.5 * d]
+    P1 += [o + 3.7 * d, o + 1e-3 * eps * nrm + 1.5 * d, o + [0, 0, 1] + 1.5 * d]
+    face = np.r_[np.zeros(len(pieces) + 2, np.int64), 1]
+    flip = rng.random(len(face)) < 0.5
+    P0, P1 = np.array(P0), np.array(P1)
+    P0[flip], P1[flip] = P1[flip].copy(), P0[flip].copy()
+    perm = rng.permutation(len(face))
+    segs = Segments(face[perm], P0[perm], P1[perm])
+    out = join_collinear(sc, segs, eps)
+    assert len(out.face) == 4  # the line, the piece past its gap, the line beside it, the other face
+    def key(a, c):
+        return tuple(np.round(sorted([tuple(a), tuple(c)]), 9).ravel())
+
+    assert key(o + 0.1 * d, o + 3.2 * d) in {key(a, c) for a, c in zip(out.p0, out.p1, strict=True)}
+    tol = 1e-6 * eps
+    for A, B, C, D, fa, fb in ((out.p0, out.p1, segs.p0, segs.p1, out.face, segs.face),
+                               (segs.p0, segs.p1, out.p0, out.p1, segs.face, out.face)):
+        for k in range(len(A)):
+            pts = A[k] + np.linspace(0, 1, 101)[:, None] * (B[k] - A[k])
+            on = fb == fa[k]
+            dist = np.min([point_segment_distance(pts, np.broadcast_to(C[j], pts.shape),
+                                                  np.broadcast_to(D[j], pts.shape))[0]
+                           for j in np.flatnonzero(on)], axis=0)
+            assert dist.max() <= tol

@@ -279,11 +279,12 @@ def test_oracle_sees_a_slit_between_two_blockers():
 
 
 def test_t_junctions_sees_a_crack_not_a_spike():
-    """The seam check (oracle.t_junctions) is not vacuous: a piece that drops its split vertex on
-    an edge shared with the next face is a crack; but a face whose outline comes back along that
-    edge within 1e-3 eps (a spike thinner than eps, left by a first run, here 1.4 eps wide) has
-    vertices beside the edge that are not on it (seed 20261261's re-split: the check counted one,
-    12 scenes of that run were judged open, the output was right)."""
+    """The seam check (oracle.t_junctions) is not vacuous: a piece with a vertex inside an edge
+    it shares with the next face, where that face's pieces have none, is a crack; but a face
+    whose outline comes back along that edge within eps (a spike thinner than eps, left by a
+    first run: face 3's, 1.3 eps wide along its edge (0.5, 0) - (1, 0) with face 2) is no crack
+    (seed 20261261's re-split: the check counted a vertex of that spike's returning edge, 12
+    scenes of that run were judged open, the output was right)."""
     from pathlib import Path
     from types import SimpleNamespace
 
@@ -294,18 +295,18 @@ def test_t_junctions_sees_a_crack_not_a_spike():
     res = compute_shadows(sc, Sun(fs.light[1]))
     args = (sc.vertices, sc.face_offsets, sc.corner_verts)
     assert not t_junctions(*args, res)
-    # drop from each piece of face 2 its corners strictly inside the edge it shares with face 3
-    keep = np.ones(len(res.corner_verts), bool)
-    for k in np.flatnonzero(res.source_face == 2):
-        c = np.arange(res.face_offsets[k], res.face_offsets[k + 1])
-        X = res.vertices[res.corner_verts[c]]
-        inner = (np.abs(X[:, 1]) < 1e-12) & (X[:, 0] > 0.5 + 1e-6) & (X[:, 0] < 1 - 1e-6)
-        keep[c[inner]] = False
-    sizes = np.add.reduceat(keep.astype(int), res.face_offsets[:-1])
-    cracked = SimpleNamespace(vertices=res.vertices, corner_verts=res.corner_verts[keep],
-                              face_offsets=np.r_[0, np.cumsum(sizes)], source_face=res.source_face,
+    # face 2's piece along that edge gets a vertex in its middle, (0.75, 0, 0), which face 3 lacks
+    (k,) = np.flatnonzero(res.source_face == 2)
+    c = np.arange(res.face_offsets[k], res.face_offsets[k + 1])
+    X = res.vertices[res.corner_verts[c]]
+    (i,) = np.flatnonzero(np.all(np.abs(X - [1.0, 0.0, 0.0]) < 1e-12, axis=1))
+    assert np.allclose(X[(i + 1) % len(c)], [0.5, 0.0, 0.0], atol=1e-12)
+    V = np.r_[res.vertices, [[0.75, 0.0, 0.0]]]
+    cv = np.insert(res.corner_verts, c[i] + 1, len(V) - 1)
+    offs = res.face_offsets + (np.arange(len(res.face_offsets)) > k)
+    cracked = SimpleNamespace(vertices=V, corner_verts=cv, face_offsets=offs, source_face=res.source_face,
                               eps=res.eps)
-    assert (~keep).sum() == 1 and t_junctions(*args, cracked)
+    assert t_junctions(*args, cracked)
 
 
 @pytest.mark.parametrize("seed", [0, 1])

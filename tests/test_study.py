@@ -342,9 +342,9 @@ def test_shared_edge_ends_follow_their_keys(monkeypatch):
     seen = []
     step = pipeline._classify_step
 
-    def spy(scene, light, eps, tracer, regions, verts, arr, sides, segs, shared, on_keys):
+    def spy(scene, light, eps, tracer, regions, verts, arr, sides, segs, shared, *rest):
         seen.append((shared, verts.n + 1))
-        return step(scene, light, eps, tracer, regions, verts, arr, sides, segs, shared, on_keys)
+        return step(scene, light, eps, tracer, regions, verts, arr, sides, segs, shared, *rest)
 
     monkeypatch.setattr(pipeline, "_classify_step", spy)
     V, F = city_block(4, 4)
@@ -352,12 +352,12 @@ def test_shared_edge_ends_follow_their_keys(monkeypatch):
     suns = [Sun(tuple(sun_direction(t, 51.5, -0.13))) for t in times]
     sun_study(Scene.from_polygons(V, F), suns, [1.0] * len(suns))
     shared, nv = seen[0]
-    assert len(shared.key) > 500
+    assert len(shared.key) > 400
     ends = np.r_[shared.key // nv, shared.key // (nv * nv) * nv + shared.key % nv]
     xy = np.r_[shared.p, shared.q]
     o = np.lexsort((xy[:, 1], xy[:, 0], ends))
     same = ends[o][1:] == ends[o][:-1]
-    assert same.sum() > 300
+    assert same.sum() > 250
     assert np.abs(xy[o][1:] - xy[o][:-1])[same].max() < 1e-12
 
 
