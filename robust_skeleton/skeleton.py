@@ -144,7 +144,7 @@ def join_collinear(scene: Scene, segs: Segments, eps: float) -> Segments:
     rank = np.empty(n, np.int64)
     by_b = np.argsort(b[o2], kind="stable")
     rank[by_b] = np.arange(n)
-    key = np.unique(g2, return_inverse=True)[1].ravel().astype(np.int64) * n + rank
+    key = np.cumsum(np.r_[0, g2[1:] != g2[:-1]]).astype(np.int64) * n + rank  # g2 is sorted
     run = np.maximum.accumulate(key)
     prev_hi = b[o2][by_b[run % n]]
     new = np.r_[True, (g2[1:] != g2[:-1]) | (a2[1:] > prev_hi[:-1] + tol)]
