@@ -641,11 +641,7 @@ def pt_xy_of(verts: Vertices, sc: Scene, face: np.ndarray, vid: np.ndarray, c2d)
         t = verts.split_t[si]
         P3[~orig] = (G.take_rows(sc.vertices, sc.edges[e, 0]) * (1 - t)[:, None]
                      + G.take_rows(sc.vertices, sc.edges[e, 1]) * t[:, None])
-        o, ax, ay = sc.face_frame
-        f = face[pn]
-        d = P3 - G.take_rows(o, f)
-        out[pn, 0] = U.rowdot(d, G.take_rows(ax, f))
-        out[pn, 1] = U.rowdot(d, G.take_rows(ay, f))
+        out[pn] = sc.face_xy(face[pn], P3)[0]
     return out
 
 

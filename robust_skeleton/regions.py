@@ -19,15 +19,9 @@ def segments_2d(scene: Scene, segs, eps: float, with_index: bool = False):
     """Boundary segments (3-D, one face each) in their face's 2-D frame: (face, start, end), with
     degenerate faces and segments shorter than the tolerance left out (and with ``with_index``
     the index in ``segs`` of each segment kept)."""
-    o, ax, ay = scene.face_frame
     keep = ~scene.degenerate_face[segs.face]
     sf, p0, p1 = segs.face[keep], segs.p0[keep], segs.p1[keep]
-
-    def to2d(P, f):
-        d = P - o[f]
-        return np.stack([U.rowdot(d, ax[f]), U.rowdot(d, ay[f])], axis=1)
-
-    q0, q1 = to2d(p0, sf), to2d(p1, sf)
+    q0, q1 = scene.face_xy(sf, p0, p1)
     ok = U.norm(q1 - q0) > Tolerances(eps).min_segment
     if with_index:
         return sf[ok], q0[ok], q1[ok], np.flatnonzero(keep)[ok]

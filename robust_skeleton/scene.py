@@ -144,6 +144,17 @@ class Scene:
         o = self.vertices[self.corner_verts[self.face_offsets[:-1]]]
         return o, ax, ay
 
+    def face_xy(self, faces: np.ndarray, *points: np.ndarray) -> list[np.ndarray]:
+        """Points (each array (n,3), point i on face ``faces[i]``) in their faces' 2-D frames
+        (:attr:`face_frame`), the frames gathered once for all the arrays."""
+        o, ax, ay = self.face_frame
+        of, xf, yf = G.take_rows(o, faces), G.take_rows(ax, faces), G.take_rows(ay, faces)
+        out = []
+        for P in points:
+            d = P - of
+            out.append(np.stack([U.rowdot(d, xf), U.rowdot(d, yf)], axis=1))
+        return out
+
     @cached_property
     def face_diameter(self) -> np.ndarray:
         P = self.vertices[self.corner_verts]
@@ -157,10 +168,7 @@ class Scene:
 
     @cached_property
     def _corner_2d(self) -> np.ndarray:
-        o, ax, ay = self.face_frame
-        f = self.corner_face
-        d = self.vertices[self.corner_verts] - o[f]
-        return np.stack([U.rowdot(d, ax[f]), U.rowdot(d, ay[f])], axis=1)
+        return self.face_xy(self.corner_face, self.vertices[self.corner_verts])[0]
 
     # ----------------------------------------------------------------- welding and edges
     @cached_property

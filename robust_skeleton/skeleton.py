@@ -95,14 +95,8 @@ def join_collinear(scene: Scene, segs: Segments, eps: float) -> Segments:
     if n < 2:
         return segs
     tol = Tolerances(eps).collinear
-    o, ax, ay = scene.face_frame
     f = segs.face
-
-    def to2d(P):
-        d = P - o[f]
-        return np.stack([U.rowdot(d, ax[f]), U.rowdot(d, ay[f])], axis=1)
-
-    q0, q1 = to2d(segs.p0), to2d(segs.p1)
+    q0, q1 = scene.face_xy(f, segs.p0, segs.p1)
     d = q1 - q0
     L = U.norm(d)
     u = d / np.maximum(L, 1e-300)[:, None]
@@ -110,25 +104,28 @@ def join_collinear(scene: Scene, segs: Segments, eps: float) -> Segments:
     # candidates: one face, one direction (rounded: axis-aligned lines stay in one bucket),
     # and offsets along a chain of gaps no wider than 1e3 x the tolerance (a line cut by a
     # bucket's border is joined on each side of it only: fewer joins, never a wrong one)
-    ka = np.round(np.arctan2(u[:, 1], u[:, 0]) * 1e7)
+    ka = np.round(np.arctan2(u[:, 1], u[:, 0]) * 1e7).astype(np.int64)  # |ka| <= pi x 1e7 < 2**25
     c = q0[:, 0] * u[:, 1] - q0[:, 1] * u[:, 0]
-    oc = np.lexsort((c, ka, f))
-    fo, ko, cs = f[oc], ka[oc], c[oc]
-    cut = np.r_[True, (fo[1:] != fo[:-1]) | (ko[1:] != ko[:-1]) | (cs[1:] - cs[:-1] > 1e3 * tol)]
-    kc = np.empty(n)
+    fk = f.astype(np.int64) << np.int64(26) | (ka + (1 << 25))  # (face, direction): one sort key
+    oc = np.lexsort((c, fk))
+    fo, cs = fk[oc], c[oc]
+    cut = np.r_[True, (fo[1:] != fo[:-1]) | (cs[1:] - cs[:-1] > 1e3 * tol)]
+    kc = np.empty(n, np.int64)
     kc[oc] = np.cumsum(cut)
     # each bucket's longest segment gives the line; the segments of the bucket off that line
     # (another line less than the bucket apart) try again among themselves, for a few rounds
     gid = np.arange(n) + n  # a segment on no line found: a line of its own
     ref = np.arange(n)
     pending = L > 0
+    # the buckets (kc numbers them in (face, direction) order), each longest first: sorted once,
+    # each round keeps the order's pending part
+    by_bucket = np.lexsort((-L, kc))
     for _ in range(3):
-        idx = np.flatnonzero(pending)
-        if not idx.size:
+        order = by_bucket[pending[by_bucket]]
+        if not order.size:
             break
-        order = idx[np.lexsort((-L[idx], kc[idx], ka[idx], f[idx]))]
-        fs, kas, kcs = f[order], ka[order], kc[order]
-        head = np.r_[True, (fs[1:] != fs[:-1]) | (kas[1:] != kas[:-1]) | (kcs[1:] != kcs[:-1])]
+        kcs = kc[order]
+        head = np.r_[True, kcs[1:] != kcs[:-1]]
         r = order[np.flatnonzero(head)][np.cumsum(head) - 1]
         rr0, rur = q0[r], u[r]
         on = (np.abs(U.cross2(q0[order] - rr0, rur)) <= tol) & (np.abs(U.cross2(q1[order] - rr0, rur)) <= tol)
@@ -742,15 +739,12 @@ def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Seg
     faces by the split) close such gaps. Extra splits are harmless: equal pieces merge again."""
     if len(seg.face) == 0:
         return seg
-    o, ax, ay = scene.face_frame
     c2d = scene.corner_2d()
     f = seg.face
     cos = np.abs(U.rowdot(scene.face_normals[f], light.travel(0.5 * (P0 + P1))))
     R = Tolerances(eps).receiver_reach(cos)
     new_f, new_a, new_b = [], [], []
-    for X in (seg.p0, seg.p1):
-        d = X - o[f]
-        q = np.stack([U.rowdot(d, ax[f]), U.rowdot(d, ay[f])], axis=1)
+    for q in scene.face_xy(f, seg.p0, seg.p1):
         k = scene.face_sizes[f]
         rep = np.repeat(np.arange(len(f)), k)
         c = scene.face_offsets[f].repeat(k) + G.ragged_arange(k)
