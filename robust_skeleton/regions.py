@@ -361,8 +361,25 @@ def split_pinched(regions: Regions, scene, verts, arr) -> Regions:
 
 
 def region_xy(scene, regions: Regions, verts, arr):
-    rf = np.repeat(regions.face, np.diff(regions.offsets))
-    return rf, pt_xy_of(verts, scene, rf, regions.vids, arr.c2d)
+    """Each region's corner: its face, and its point in the face's frame. A region that is its
+    whole face (the face's corners, in order) reads the face's own corner points."""
+    n = np.diff(regions.offsets)
+    rf = np.repeat(regions.face, n)
+    cand = np.flatnonzero(n == scene.face_sizes[regions.face])
+    k = n[cand]
+    step = G.ragged_arange(k)
+    pos = np.repeat(regions.offsets[cand], k) + step
+    fc = np.repeat(scene.face_offsets[regions.face[cand]], k) + step
+    same = regions.vids[pos] == scene.corner_verts[fc]
+    whole = np.repeat(np.bincount(np.repeat(np.arange(len(cand)), k), weights=~same,
+                                  minlength=len(cand)) == 0, k)
+    xy = np.empty((len(rf), 2))
+    xy[pos[whole]] = arr.c2d[fc[whole]]
+    rest = np.ones(len(rf), bool)
+    rest[pos[whole]] = False
+    ri = np.flatnonzero(rest)
+    xy[ri] = pt_xy_of(verts, scene, rf[ri], regions.vids[ri], arr.c2d)
+    return rf, xy
 
 
 def merge_equal(arr: Arrangement, graph: Graph, verts, cyc: Cycles, regions: Regions, lit_r):
