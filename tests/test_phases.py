@@ -919,3 +919,37 @@ def test_collinear_pieces_are_joined_for_the_split():
                                                   np.broadcast_to(D[j], pts.shape))[0]
                            for j in np.flatnonzero(on)], axis=0)
             assert dist.max() <= tol
+
+
+def test_region_points_of_whole_faces_are_their_corner_points():
+    """regions.region_xy: a region that is its whole face (its corners in order) takes the face's
+    corner points; every region's points equal the projection of its vertices (pt_xy_of) bit
+    for bit: split pieces, whole faces, a whole face listed from another corner, a non-convex
+    face, and a triangle of a face's corners that is not the face."""
+    from robust_skeleton.arrangement import Arrangement, pt_xy_of
+    from robust_skeleton.regions import Regions, region_xy
+    from robust_skeleton.skeleton import Segments
+
+    b = Builder().quad([0, 0, 0], [4, 0, 0], [4, 4, 0], [0, 4, 0])
+    b.quad([4, 0, 0], [8, 0, 0.5], [8, 4, 0.5], [4, 4, 0])
+    b.add([[0, 5, 0], [6, 5, 0], [6, 8, 0], [3, 6, 0], [0, 8, 0]], [[0, 1, 2, 3, 4]])  # non-convex
+    V, F = b.arrays()
+    sc = Scene.from_polygons(V, F)
+    eps = 1e-5 * sc.diagonal
+    segs = Segments(np.array([0]), np.array([[1.0, -1.0, 0.0]]), np.array([[2.0, 5.0, 0.0]]))
+    regions, verts = _regions_of(sc, Sun((0.3, 0.2, -1.0)), segs, eps)
+    arr = Arrangement(sc, eps)
+    fo, cv = sc.face_offsets, sc.corner_verts
+    whole = cv[fo[2]:fo[3]]
+    extra = Regions(np.array([2, 2, 1]), np.array([0, 5, 10, 13]),
+                    np.r_[whole, np.roll(whole, 2), cv[fo[1]:fo[1] + 3]], np.full(3, -1))
+    reg = Regions(np.r_[regions.face, extra.face],
+                  np.r_[regions.offsets, regions.offsets[-1] + extra.offsets[1:]],
+                  np.r_[regions.vids, extra.vids], np.r_[regions.cycle, extra.cycle])
+    assert np.sum(reg.face == 0) >= 2  # the segment split face 0
+    rf, xy = region_xy(sc, reg, verts, arr)
+    assert np.array_equal(rf, np.repeat(reg.face, np.diff(reg.offsets)))
+    assert np.array_equal(xy, pt_xy_of(verts, sc, rf, reg.vids, arr.c2d))
+    # the whole faces' points are their corners' own (the quads, the n-gon as listed)
+    n = len(regions.vids)
+    assert np.array_equal(xy[n:n + 5], arr.c2d[fo[2]:fo[3]])
