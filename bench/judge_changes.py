@@ -46,23 +46,12 @@ def bench_light(sc, scene: str, light: str):
 
 
 def per_source(r: dict, n_faces: int):
-    """Pieces and lit area (Newell) per source face of a saved result."""
-    off, V, cv = r["off"], r["V"], r["cv"]
-    n = np.diff(off)
-    fid = np.repeat(np.arange(len(n)), n)
-    nxt = np.arange(len(cv)) + 1
-    nxt[off[1:] - 1] = off[:-1]
-    nv = np.zeros((len(n), 3))
-    np.add.at(nv, fid, np.cross(V[cv], V[cv[nxt]]))
-    area = 0.5 * np.linalg.norm(nv, axis=1)
+    """Pieces and lit area per source face of a saved result."""
+    from robust_skeleton.result import polygon_areas
+
+    area = polygon_areas(r["V"], r["off"], r["cv"])
     return (np.bincount(r["src"], minlength=n_faces),
             np.bincount(r["src"], weights=area * r["lit"], minlength=n_faces))
-
-
-def corners_of(off: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """The corner indices of the given faces, face after face."""
-    k = np.diff(off)[faces]
-    return np.repeat(off[faces], k) + np.arange(int(k.sum())) - np.repeat(np.cumsum(k) - k, k)
 
 
 def swept_blockers(V, off, cv, lo, hi, key, pad):
@@ -100,6 +89,7 @@ def main(old: str, new: str, scene: str, light: str, n_per_face: int = 6) -> Non
     import scenes
 
     from robust_skeleton import Scene, default_eps
+    from robust_skeleton import grouping as G
     from tests.oracle import check_shadows
 
     V, off, cv = getattr(scenes, scene)()
@@ -125,13 +115,13 @@ def main(old: str, new: str, scene: str, light: str, n_per_face: int = 6) -> Non
         sel = np.flatnonzero(np.isin(r["src"], changed))
         n = np.diff(r["off"])
         sub = types.SimpleNamespace(vertices=r["V"], face_offsets=np.r_[0, np.cumsum(n[sel])],
-                                    corner_verts=r["cv"][corners_of(r["off"], sel)], lit=r["lit"][sel],
+                                    corner_verts=r["cv"][G.csr_gather(r["off"], sel)[0]], lit=r["lit"][sel],
                                     source_face=r["src"][sel], eps=eps)
         Q = r["V"][sub.corner_verts]
         lo = np.minimum.reduceat(Q, sub.face_offsets[:-1], axis=0) if len(sel) else np.zeros((0, 3))
         hi = np.maximum.reduceat(Q, sub.face_offsets[:-1], axis=0) if len(sel) else np.zeros((0, 3))
         near = swept_blockers(V, off, cv, lo, hi, key, 50 * eps)
-        b_off, b_cv = np.r_[0, np.cumsum(nin[near])], cv[corners_of(off, near)]
+        b_off, b_cv = np.r_[0, np.cumsum(nin[near])], cv[G.csr_gather(off, near)[0]]
         tot = bad = 0
         wrong = set()
         for seed in (1, 2):

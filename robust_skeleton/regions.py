@@ -366,10 +366,8 @@ def region_xy(scene, regions: Regions, verts, arr):
     n = np.diff(regions.offsets)
     rf = np.repeat(regions.face, n)
     cand = np.flatnonzero(n == scene.face_sizes[regions.face])
-    k = n[cand]
-    step = G.ragged_arange(k)
-    pos = np.repeat(regions.offsets[cand], k) + step
-    fc = np.repeat(scene.face_offsets[regions.face[cand]], k) + step
+    pos, k = G.csr_gather(regions.offsets, cand)
+    fc, _ = G.csr_gather(scene.face_offsets, regions.face[cand])
     same = regions.vids[pos] == scene.corner_verts[fc]
     whole = np.repeat(np.bincount(np.repeat(np.arange(len(cand)), k), weights=~same,
                                   minlength=len(cand)) == 0, k)

@@ -744,13 +744,12 @@ def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Seg
     cos = np.abs(U.rowdot(scene.face_normals[f], light.travel(0.5 * (P0 + P1))))
     R = Tolerances(eps).receiver_reach(cos)
     new_f, new_a, new_b = [], [], []
+    # every segment against every edge of its face (the same edges for both ends)
+    c, k = G.csr_gather(scene.face_offsets, f)
+    rep = np.repeat(np.arange(len(f)), k)
+    a = c2d[c]
+    ab = c2d[scene.corner_next[c]] - a
     for q in scene.face_xy(f, seg.p0, seg.p1):
-        k = scene.face_sizes[f]
-        rep = np.repeat(np.arange(len(f)), k)
-        c = scene.face_offsets[f].repeat(k) + G.ragged_arange(k)
-        a = c2d[c]
-        b = c2d[scene.corner_next[c]]
-        ab = b - a
         t = np.clip(U.rowdot(q[rep] - a, ab) / np.maximum(U.rowdot(ab, ab), 1e-300), 0, 1)
         dist = U.norm(q[rep] - (a + ab * t[:, None]))
         near = dist < R[rep]
