@@ -136,6 +136,45 @@ def _along_boundary_chunk(scene: Scene, face, A, B, c2d, eps):
     return out
 
 
+# a large split is built in bins of faces that share no edge with another bin's, of at least
+# this many segments each (Arrangement._bins)
+BIN_SEGMENTS = 50_000
+
+
+def _join_bins(parts: list, sels: list) -> tuple[Graph, Vertices, tuple]:
+    """One build from the builds of bins (graph, vertices, sources) of the segments ``sels``:
+    edge splits numbered as one build numbers them (by edge, then along it: the bins' edges
+    are disjoint), then the interior points bin by bin; the graph sorted by face, as one
+    build's. Within each face, vertex ids keep their order."""
+    n0 = parts[0][1].n_orig
+    se = np.concatenate([p[1].split_edge for p in parts])
+    st = np.concatenate([p[1].split_t for p in parts])
+    o = np.lexsort((st, se))
+    rank = np.empty_like(o)
+    rank[o] = np.arange(len(o))
+    ns = np.array([len(p[1].split_t) for p in parts])
+    ni = np.array([len(p[1].inner_face) for p in parts])
+    s_off, i_off = np.cumsum(ns) - ns, np.cumsum(ni) - ni
+    # each bin's new ids of its split and interior vertices (original vertices keep theirs)
+    luts = [np.r_[n0 + rank[s_off[b]:s_off[b] + ns[b]], n0 + len(se) + i_off[b] + np.arange(ni[b])]
+            for b in range(len(parts))]
+
+    def lut(b, x):
+        return np.where(x < n0, x, luts[b][np.maximum(x - n0, 0)]) if luts[b].size else x
+
+    face = np.concatenate([p[0].face for p in parts])
+    order = np.argsort(face, kind="stable")
+    u = np.concatenate([lut(b, p[0].u) for b, p in enumerate(parts)])
+    v = np.concatenate([lut(b, p[0].v) for b, p in enumerate(parts)])
+    con = np.concatenate([p[0].constraint for p in parts])
+    graph = Graph(face[order], u[order], v[order], con[order])
+    verts = Vertices(n0, se[o], st[o], np.concatenate([p[1].inner_face for p in parts]),
+                     np.concatenate([p[1].inner_xy for p in parts]))
+    rows = [(p[2][0], lut(b, p[2][1]), lut(b, p[2][2]), sels[b][p[2][3]]) for b, p in enumerate(parts)]
+    src = tuple(np.concatenate(c) for c in zip(*rows, strict=True))
+    return graph, verts, src
+
+
 class Arrangement:
     """Builds the split of every face that receives boundary segments."""
 
@@ -160,7 +199,65 @@ class Arrangement:
         vertices). ``edge_splits`` = (scene edge, t): splits that the edges must also carry (those
         that neighbouring faces, built before, put on the edges these faces share with them).
         With ``sources``, also every constraint sub-edge with the segment it lies on, as
-        (face, u, v, segment index), before edges of equal ends are made one."""
+        (face, u, v, segment index), before edges of equal ends are made one. Faces that share
+        no edge are independent: large builds go in bins of such groups (:meth:`_bins`), built
+        side by side and joined (:func:`_join_bins`)."""
+        seg_face = np.asarray(seg_face)
+        seg_bin, n_bins = self._bins(seg_face)
+        if n_bins < 2:
+            return self._build_one(seg_face, q0, q1, edge_splits, sources)
+        sc = self.scene
+        by_bin = np.argsort(seg_bin, kind="stable")
+        cut = np.searchsorted(seg_bin[by_bin], np.arange(n_bins + 1))
+        sels = [by_bin[cut[b]:cut[b + 1]] for b in range(n_bins)]
+        splits = [None] * n_bins
+        if edge_splits is not None and len(edge_splits[0]):
+            # an edge is the faces' of one bin: its splits go there (an edge of none: the first)
+            fbin = np.zeros(sc.n_faces, np.int64)
+            fbin[seg_face] = seg_bin
+            faces = np.unique(seg_face)
+            k = sc.face_sizes[faces]
+            bc = sc.face_offsets[np.repeat(faces, k)] + G.ragged_arange(k)
+            ebin = np.zeros(len(sc.edges), np.int64)
+            ebin[sc.corner_edge[bc]] = fbin[sc.corner_face[bc]]
+            fe, ft = edge_splits
+            fb = ebin[fe]
+            splits = [(fe[fb == b], ft[fb == b]) for b in range(n_bins)]
+        sc.corner_edge_forward, sc.corner_2d()  # noqa: B018 (built here, not in the threads)
+        parts = U.parallel_map(lambda b: self._build_one(seg_face[sels[b]], q0[sels[b]], q1[sels[b]],
+                                                         splits[b], True), range(n_bins))
+        graph, verts, src = _join_bins(parts, sels)
+        return (graph, verts, src) if sources else (graph, verts)
+
+    def _bins(self, seg_face: np.ndarray) -> tuple[np.ndarray, int]:
+        """The bin of every segment, and how many: the faces with segments joined through the
+        edges they share form groups, taken in order of their first face and cut into bins of
+        at least ``BIN_SEGMENTS`` segments (and at most eight bins' worth of a large build),
+        a whole group in one bin. Depends on the segments only (not on the threads)."""
+        total = len(seg_face)
+        size = max(BIN_SEGMENTS, -(-total // 8))
+        if total <= size:
+            return np.zeros(total, np.int64), 1
+        sc = self.scene
+        faces, fpos = np.unique(seg_face, return_inverse=True)
+        k = sc.face_sizes[faces]
+        e = sc.corner_edge[sc.face_offsets[np.repeat(faces, k)] + G.ragged_arange(k)]
+        f = np.repeat(np.arange(len(faces)), k)
+        o = np.argsort(e, kind="stable")
+        e, f = e[o], f[o]
+        same = e[1:] == e[:-1]
+        root = G.components(len(faces), f[:-1][same], f[1:][same])
+        w = np.bincount(root[fpos.ravel()], minlength=len(faces))
+        g = np.flatnonzero(w)  # the groups' roots, in order of their first face
+        gbin = np.zeros(len(faces), np.int64)
+        gbin[g] = (np.cumsum(w[g]) - 1) // size
+        seg_bin = gbin[root[fpos.ravel()]]
+        _, seg_bin = np.unique(seg_bin, return_inverse=True)  # bins numbered without gaps
+        seg_bin = seg_bin.ravel()
+        return seg_bin, int(seg_bin.max()) + 1
+
+    def _build_one(self, seg_face, q0, q1, edge_splits=None, sources: bool = False):
+        """:meth:`build_graph` of one bin."""
         sc, eps = self.scene, self.eps
         faces = np.unique(seg_face)
         k = sc.face_sizes[faces]

@@ -9,6 +9,7 @@ tests/data/fuzz_scene_*.txt."""
 from __future__ import annotations
 
 import os
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +17,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from robust_skeleton import Scene, Sun, sun_study
+from robust_skeleton import Scene, Sun, arrangement, sun_study
 
 from .fuzz_judge import judge
 from .fuzz_regressions import REGRESSIONS
@@ -43,17 +44,31 @@ def _assert_exact(fs):
     return res
 
 
-@given(fuzz_scenes())
-def test_fuzz_scenes_are_exact(fs):
-    _assert_exact(fs)
+@contextmanager
+def _bins(binned: bool):
+    """With ``binned``, every split of more than one segment is built in bins (as large scenes'
+    are): the fuzz scenes are too small to be otherwise."""
+    old = arrangement.BIN_SEGMENTS
+    arrangement.BIN_SEGMENTS = 1 if binned else old
+    try:
+        yield
+    finally:
+        arrangement.BIN_SEGMENTS = old
+
+
+@given(fuzz_scenes(), st.booleans())
+def test_fuzz_scenes_are_exact(fs, binned):
+    with _bins(binned):
+        _assert_exact(fs)
 
 
 @settings(max_examples=int(os.environ.get("FUZZ_RESPLITS", max(5, settings().max_examples // 3))))
-@given(resplit_scenes())
-def test_fuzz_resplit_is_exact(fs):
+@given(resplit_scenes(), st.booleans())
+def test_fuzz_resplit_is_exact(fs, binned):
     """The output of compute_shadows, split again by another light: every piece of the first run
     is partitioned again, and the flags agree with the oracle."""
-    _assert_exact(fs)
+    with _bins(binned):
+        _assert_exact(fs)
 
 
 @st.composite
@@ -69,13 +84,14 @@ def study_scenes(draw):
 
 
 @settings(max_examples=int(os.environ.get("FUZZ_STUDIES", max(5, settings().max_examples // 3))))
-@given(study_scenes())
-def test_fuzz_study_is_exact(case):
+@given(study_scenes(), st.booleans())
+def test_fuzz_study_is_exact(case, binned):
     """The overlay of several suns: every step's flags against the oracle, the partition of every
     input face, sun hours the sum of the steps' hours where lit."""
     fs, dirs, hours = case
     sc = Scene.from_polygons(fs.V, fs.F)
-    stu = sun_study(sc, [Sun(d) for d in dirs], hours)
+    with _bins(binned):
+        stu = sun_study(sc, [Sun(d) for d in dirs], hours)
     probs = check_partition(sc, stu)
     if stu.stats.get("fallback_faces"):
         probs = probs + [("fallback", stu.stats["fallback_faces"])]

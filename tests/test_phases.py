@@ -953,3 +953,77 @@ def test_region_points_of_whole_faces_are_their_corner_points():
     # the whole faces' points are their corners' own (the quads, the n-gon as listed)
     n = len(regions.vids)
     assert np.array_equal(xy[n:n + 5], arr.c2d[fo[2]:fo[3]])
+
+
+def test_a_split_built_in_bins_is_one_build(monkeypatch):
+    """A large split is built in bins of faces that share no edge across bins, side by side: the
+    joined graph must be the one build's, up to the numbering of interior points (edge splits
+    numbered alike, each face's vertices in the same order), and the shadows the same polygons
+    with the same flags, still exact by the oracle."""
+    from robust_skeleton import arrangement
+    from robust_skeleton.arrangement import Arrangement
+    from robust_skeleton.intersections import compute_ielements
+    from robust_skeleton.pipeline import _Timer, default_eps
+    from robust_skeleton.regions import segments_2d
+    from robust_skeleton.skeleton import build_skeleton, edge_sides
+
+    b = Builder()
+    b.grid(-4, -4, 4, 4, 10, 10, tri=True)  # a welded ground: one group of many faces
+    for i, (x, y) in enumerate([(-3, -3), (0.5, -2.5), (-2, 1), (1.5, 1.5)]):
+        b.box([x, y, -0.2], [x + 1.2, y + 0.9, 0.8 + 0.3 * i])
+    b.icosphere([0.0, 0.0, 1.8], 0.6, sub=2)
+    V, F = b.arrays()
+    sc = Scene.from_polygons(V, F)
+    sun = Sun((0.35, 0.2, -1.0))
+    eps = default_eps(sc)
+    tracer = Tracer(sc, eps)
+    iel = compute_ielements(sc, eps, tracer.tri_ids)
+    _, segs = build_skeleton(sc, sun, eps, tracer, iel, _Timer(), edge_sides(sc, sun, eps))
+    sf, q0, q1 = segments_2d(sc, segs, eps)
+    arr = Arrangement(sc, eps)
+    g1, v1, s1 = arr.build_graph(sf, q0, q1, sources=True)
+    monkeypatch.setattr(arrangement, "BIN_SEGMENTS", 1)
+    assert arr._bins(sf)[1] >= 4
+    g2, v2, s2 = arr.build_graph(sf, q0, q1, sources=True)
+    assert np.array_equal(v1.split_edge, v2.split_edge) and np.array_equal(v1.split_t, v2.split_t)
+    n_in = v1.n_orig + len(v1.split_t)
+
+    def key(v, ids):  # a vertex by what it is: its id below n_in, else (face, point)
+        inner = ids >= n_in
+        j = np.where(inner, ids - n_in, 0)
+        return np.stack([np.where(inner, -1, ids), np.where(inner, v.inner_face[j], -1),
+                         np.where(inner, v.inner_xy[j, 0], 0), np.where(inner, v.inner_xy[j, 1], 0)], 1)
+
+    def edges(g, v):
+        rows = np.concatenate([g.face[:, None], key(v, g.u), key(v, g.v), g.constraint[:, None]], axis=1)
+        return rows[np.lexsort(rows.T[::-1])]
+
+    assert len(g1.face) == len(g2.face) > 100
+    assert np.array_equal(g1.face, g2.face)  # sorted by face, as one build
+    assert np.array_equal(edges(g1, v1), edges(g2, v2))
+    # the same interior points, face by face, in the same order within each face
+    o1, o2 = np.argsort(v1.inner_face, kind="stable"), np.argsort(v2.inner_face, kind="stable")
+    assert np.array_equal(v1.inner_face[o1], v2.inner_face[o2])
+    assert np.array_equal(v1.inner_xy[o1], v2.inner_xy[o2])
+    src = [np.stack([s[0], *(key(v, s[i])[:, j] for i in (1, 2) for j in range(4)), s[3]], 1)
+           for s, v in ((s1, v1), (s2, v2))]
+    assert np.array_equal(*(r[np.lexsort(r.T[::-1])] for r in src))
+    # the shadows: the same polygons and flags, and exact
+    res = compute_shadows(sc, sun)
+    monkeypatch.setattr(arrangement, "BIN_SEGMENTS", 10**9)
+    one = compute_shadows(sc, sun)
+
+    def polygons(r):
+        P = r.vertices[r.corner_verts]
+        out = []
+        for f in range(r.n_faces):
+            c = [tuple(p) for p in P[r.face_offsets[f]:r.face_offsets[f + 1]]]
+            i = c.index(min(c))
+            out.append((int(r.source_face[f]), bool(r.lit[f]), tuple(c[i:] + c[:i])))
+        return sorted(out)
+
+    assert polygons(res) == polygons(one)
+    assert not check_partition(sc, res)
+    n, bad, _ = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, res, ("sun", sun.d),
+                              n_per_face=4, per_area=10)
+    assert n > 200 and bad == 0, (n, bad)
