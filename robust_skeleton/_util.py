@@ -236,20 +236,30 @@ def thread_chunks(weights: np.ndarray, max_total: int, min_part: int) -> list[sl
     return list(G.weight_chunks(weights, min(max_total, -(-total // k) if total else max_total)))
 
 
-def _one_malloc_arena() -> None:
-    """In a plain Python process on glibc (not inside Blender, and not when MALLOC_ARENA_MAX is
-    set): every thread shares malloc's one arena. Threads (ours, Embree's) otherwise get arenas
-    of their own, which keep the large blocks numpy frees: the forest benchmark peaks at about
-    1.67 GB this way, 1.97 GB without, at the same speed. Called once, at import, before any
-    thread starts (glibc fixes its arena limit when a second thread first allocates)."""
-    if os.environ.get("MALLOC_ARENA_MAX") or not sys.platform.startswith("linux") or "bpy" in sys.modules:
+def _tune_malloc() -> None:
+    """In a plain Python process on glibc (not inside Blender), called once at import, before
+    any thread starts (glibc fixes its arena limit when a second thread first allocates):
+    - one malloc arena for every thread (unless ``MALLOC_ARENA_MAX`` is set): threads (ours,
+      Embree's) otherwise get arenas of their own, which keep the large blocks numpy frees (the
+      forest benchmark peaks at about 1.67 GB this way, 1.97 GB without, at the same speed);
+    - blocks up to 32 MB from the heap, and up to 512 MB of freed heap kept for the next arrays
+      (unless a ``MALLOC_*`` threshold is set): glibc's default hands back the top of the heap
+      as soon as 2x its mmap threshold lies free there, and each later array faults its pages
+      in anew (README: Threads)."""
+    if not sys.platform.startswith("linux") or "bpy" in sys.modules:
         return
     try:
         import ctypes
 
-        ctypes.CDLL("libc.so.6").mallopt(-8, 1)  # M_ARENA_MAX (malloc.h)
+        libc = ctypes.CDLL("libc.so.6")
     except (OSError, AttributeError):
-        pass
+        return
+    if not os.environ.get("MALLOC_ARENA_MAX"):
+        libc.mallopt(-8, 1)  # M_ARENA_MAX (malloc.h)
+    if not any(os.environ.get(f"MALLOC_{k}_") for k in ("MMAP_THRESHOLD", "TRIM_THRESHOLD", "TOP_PAD")):
+        libc.mallopt(-3, 32 << 20)  # M_MMAP_THRESHOLD (its largest allowed value)
+        libc.mallopt(-1, 512 << 20)  # M_TRIM_THRESHOLD
+        libc.mallopt(-2, 64 << 20)  # M_TOP_PAD
 
 
-_one_malloc_arena()
+_tune_malloc()
