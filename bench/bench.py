@@ -4,7 +4,8 @@ Usage: python bench/bench.py [--profile] [scene[:light] ...]
 (scenes: bunny_field forest city room bunny_field2 bunny_field4; light: sun, point, study)
 Prints faces, silhouette edges, nodes, arcs, output faces, seconds per phase, total, peak memory,
 and the floor: Embree building its BVH and casting one shadow ray per input face; then a table of
-what came out (faces, lit faces and area, a hash of the result arrays) to compare code versions.
+what came out (faces, lit faces and area, a hash of the result arrays, and one of the polygons
+that no renumbering of vertices changes) to compare code versions.
 With --profile, each row also runs under cProfile and its top functions (own time) are printed.
 Light "study": a 17-step sun study (21 March 2027, 8:00 to 16:00 every 30 min, London) and, in
 the same process, one single-sun run of its noon sun on a fresh Scene: the study's cost in
@@ -40,6 +41,24 @@ def _profile_rows(prof, n=15) -> list:
         rows.append((f"{where}:{line}({fn})", nc, tt, ct))
     rows.sort(key=lambda r: -r[2])
     return rows[:n]
+
+
+def polygon_digest(vertices, offsets, corner_verts, source_face, flags) -> str:
+    """A hash of an output as polygons: each face's corner points as a cycle from its smallest
+    point, with its source face and flags, the faces sorted. The same for any numbering of the
+    vertices and any order of the faces (the output digest changes with both)."""
+    import numpy as np
+
+    _, rank = np.unique(vertices[corner_verts], axis=0, return_inverse=True)
+    rank = rank.ravel()
+    fl = np.asarray(flags).reshape(len(offsets) - 1, -1).astype(np.uint8)
+    keys = []
+    for f in range(len(offsets) - 1):  # a check of the output, not a phase of the run
+        r = rank[offsets[f]:offsets[f + 1]].tolist()
+        i = r.index(min(r))
+        keys.append((int(source_face[f]), tuple(r[i:] + r[:i]), fl[f].tobytes()))
+    keys.sort()
+    return hashlib.sha1(repr(keys).encode()).hexdigest()[:12]
 
 
 def one(name: str, light: str, profile: bool = False) -> dict:
@@ -82,6 +101,8 @@ def one(name: str, light: str, profile: bool = False) -> dict:
     es.run(c + d * np.float32(1e-4 * sc.diagonal), d, query="OCCLUDED")
     floor = time.perf_counter() - t1
     st = res.stats
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # before the digests
+    polygons = polygon_digest(res.vertices, res.face_offsets, res.corner_verts, res.source_face, res.lit)
     A = res.face_areas()
     h = hashlib.sha1()
     for arr in (res.face_offsets, res.corner_verts, res.lit, res.source_face, res.vertices):
@@ -89,9 +110,10 @@ def one(name: str, light: str, profile: bool = False) -> dict:
     return dict(
         lit_faces=int(res.lit.sum()), lit_area=float(A[res.lit].sum()), area=float(A.sum()),
         digest=h.hexdigest()[:12],
+        polygons=polygons,
         scene=name, light=light, faces=sc.n_faces, sil=st["silhouette_edges"], nodes=st["nodes"],
         arcs=st["arcs"], out=st["faces_out"], phases=st["seconds"], total=total,
-        peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, floor=floor,
+        peak_mb=peak_mb, floor=floor,
         single_ray=st.get("single_ray_regions", 0), by_cell=st.get("cell_regions", 0), rays=st.get("rays", 0),
         profile=_profile_rows(prof) if prof is not None else None,
     )
@@ -119,6 +141,8 @@ def one_study(name: str) -> dict:
     t0 = time.perf_counter()
     st = sun_study(Scene(V, off, cv), suns, hours)
     total = time.perf_counter() - t0
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # before the digests
+    polygons = polygon_digest(st.vertices, st.face_offsets, st.corner_verts, st.source_face, st.lit)
     A = st.face_areas()
     h = hashlib.sha1()
     for arr in (st.face_offsets, st.corner_verts, st.lit, st.source_face, st.vertices):
@@ -126,7 +150,7 @@ def one_study(name: str) -> dict:
     return dict(scene=name, light="study", faces=int(len(off) - 1), steps=len(suns), out=st.n_faces,
                 single_out=res1.n_faces, single=single, total=total, phases=st.stats["seconds"],
                 hours_area=float(A @ st.sun_hours), area=float(A.sum()), digest=h.hexdigest()[:12],
-                peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+                polygons=polygons, peak_mb=peak_mb)
 
 
 def main(argv):
@@ -171,20 +195,22 @@ def main(argv):
     # what came out, to compare runs of different code: counts, lit area, a hash of the arrays
     if rows:
         print("\n| scene | light | faces out | lit faces | lit area | total area | output digest | "
-              "pieces decided by 1-2 rays (by their cell) | rays |")
-        print("|---|---|---|---|---|---|---|---|---|")
+              "polygon digest | pieces decided by 1-2 rays (by their cell) | rays |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['scene']} | {r['light']} | {r['out']} | {r['lit_faces']} | {r['lit_area']:.6f} | "
-              f"{r['area']:.6f} | {r['digest']} | {r['single_ray']} ({r['by_cell']}) | {r['rays']} |")
+              f"{r['area']:.6f} | {r['digest']} | {r['polygons']} | {r['single_ray']} ({r['by_cell']}) | "
+              f"{r['rays']} |")
     if studies:
         print("\n| scene | study steps | faces out | " + " | ".join(phases)
-              + " | study s | peak MB | single sun s (its faces out) | study / single | digest |")
-        print("|" + "---|" * (9 + len(phases)))
+              + " | study s | peak MB | single sun s (its faces out) | study / single | digest | "
+              "polygon digest |")
+        print("|" + "---|" * (10 + len(phases)))
         for r in studies:
             ph = " | ".join(f"{r['phases'].get(p, 0):.2f}" for p in phases)
             print(f"| {r['scene']} | {r['steps']} | {r['out']} | {ph} | {r['total']:.2f} | "
                   f"{r['peak_mb']:.0f} | {r['single']:.2f} ({r['single_out']}) | "
-                  f"{r['total'] / r['single']:.1f}x | {r['digest']} |")
+                  f"{r['total'] / r['single']:.1f}x | {r['digest']} | {r['polygons']} |")
     for r in rows:
         if r.get("profile"):
             print(f"\n{r['scene']}/{r['light']}: top functions by own time (cProfile, which slows the run)")
