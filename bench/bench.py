@@ -205,7 +205,7 @@ def main(argv):
         print("\n| scene | study steps | faces out | " + " | ".join(phases)
               + " | study s | peak MB | single sun s (its faces out) | study / single | digest | "
               "polygon digest |")
-        print("|" + "---|" * (10 + len(phases)))
+        print("|" + "---|" * (9 + len(phases)))
         for r in studies:
             ph = " | ".join(f"{r['phases'].get(p, 0):.2f}" for p in phases)
             print(f"| {r['scene']} | {r['steps']} | {r['out']} | {ph} | {r['total']:.2f} | "
