@@ -124,12 +124,12 @@ def region_neighbours(
 def _two_faces(scene, smooth: np.ndarray):
     """Per welded edge flagged in ``smooth`` (each of exactly two faces' corners): the edge, its
     two faces, and the scene edges of their corners on it."""
-    cw_all = scene.welded_edge[scene.corner_edge]
-    okc = np.flatnonzero(cw_all >= 0)
-    sel = okc[smooth[cw_all[okc]]]
-    o = sel[np.argsort(cw_all[sel], kind="stable")]
+    cw_s, order = scene._corners_by_welded_edge  # the corners by welded edge (stable), once
+    keep = cw_s >= 0
+    keep[keep] = smooth[cw_s[keep]]
+    o = order[keep]
     pair = scene.corner_face[o].reshape(-1, 2)
-    return cw_all[o[::2]], pair[:, 0], pair[:, 1], scene.corner_edge[o[::2]], scene.corner_edge[o[1::2]]
+    return cw_s[keep][::2], pair[:, 0], pair[:, 1], scene.corner_edge[o[::2]], scene.corner_edge[o[1::2]]
 
 
 def manifold_edges(scene) -> np.ndarray:
