@@ -203,7 +203,7 @@ class Arrangement:
         no edge are independent: large builds go in bins of such groups (:meth:`_bins`), built
         side by side and joined (:func:`_join_bins`)."""
         seg_face = np.asarray(seg_face)
-        seg_bin, n_bins = self._bins(seg_face)
+        seg_bin, n_bins, edge_bin = self._bins(seg_face)
         if n_bins < 2:
             return self._build_one(seg_face, q0, q1, edge_splits, sources)
         sc = self.scene
@@ -212,16 +212,8 @@ class Arrangement:
         sels = [by_bin[cut[b]:cut[b + 1]] for b in range(n_bins)]
         splits = [None] * n_bins
         if edge_splits is not None and len(edge_splits[0]):
-            # an edge is the faces' of one bin: its splits go there (an edge of none: the first)
-            fbin = np.zeros(sc.n_faces, np.int64)
-            fbin[seg_face] = seg_bin
-            faces = np.unique(seg_face)
-            k = sc.face_sizes[faces]
-            bc = sc.face_offsets[np.repeat(faces, k)] + G.ragged_arange(k)
-            ebin = np.zeros(len(sc.edges), np.int64)
-            ebin[sc.corner_edge[bc]] = fbin[sc.corner_face[bc]]
-            fe, ft = edge_splits
-            fb = ebin[fe]
+            fe, ft = edge_splits  # an edge is the faces' of one bin: its splits go there
+            fb = edge_bin[fe]
             splits = [(fe[fb == b], ft[fb == b]) for b in range(n_bins)]
         sc.corner_edge_forward, sc.corner_2d()  # noqa: B018 (built here, not in the threads)
         parts = U.parallel_map(lambda b: self._build_one(seg_face[sels[b]], q0[sels[b]], q1[sels[b]],
@@ -229,32 +221,36 @@ class Arrangement:
         graph, verts, src = _join_bins(parts, sels)
         return (graph, verts, src) if sources else (graph, verts)
 
-    def _bins(self, seg_face: np.ndarray) -> tuple[np.ndarray, int]:
-        """The bin of every segment, and how many: the faces with segments joined through the
+    def _bins(self, seg_face: np.ndarray) -> tuple[np.ndarray, int, np.ndarray | None]:
+        """The bin of every segment, how many bins, and the bin of every scene edge of their
+        faces (others: the first; None for one bin): the faces with segments joined through the
         edges they share form groups, taken in order of their first face and cut into bins of
         at least ``BIN_SEGMENTS`` segments (and at most eight bins' worth of a large build),
         a whole group in one bin. Depends on the segments only (not on the threads)."""
         total = len(seg_face)
         size = max(BIN_SEGMENTS, -(-total // 8))
         if total <= size:
-            return np.zeros(total, np.int64), 1
+            return np.zeros(total, np.int64), 1, None
         sc = self.scene
         faces, fpos = np.unique(seg_face, return_inverse=True)
-        k = sc.face_sizes[faces]
-        e = sc.corner_edge[sc.face_offsets[np.repeat(faces, k)] + G.ragged_arange(k)]
+        fpos = fpos.ravel()
+        c, k = G.csr_gather(sc.face_offsets, faces)
+        e = sc.corner_edge[c]
         f = np.repeat(np.arange(len(faces)), k)
         o = np.argsort(e, kind="stable")
         e, f = e[o], f[o]
         same = e[1:] == e[:-1]
         root = G.components(len(faces), f[:-1][same], f[1:][same])
-        w = np.bincount(root[fpos.ravel()], minlength=len(faces))
+        w = np.bincount(root[fpos], minlength=len(faces))
         g = np.flatnonzero(w)  # the groups' roots, in order of their first face
         gbin = np.zeros(len(faces), np.int64)
         gbin[g] = (np.cumsum(w[g]) - 1) // size
-        seg_bin = gbin[root[fpos.ravel()]]
-        _, seg_bin = np.unique(seg_bin, return_inverse=True)  # bins numbered without gaps
-        seg_bin = seg_bin.ravel()
-        return seg_bin, int(seg_bin.max()) + 1
+        # bins numbered without gaps (every face holds a segment, so its bin is one of them)
+        used, face_bin = np.unique(gbin[root], return_inverse=True)
+        face_bin = face_bin.ravel()
+        edge_bin = np.zeros(len(sc.edges), np.int64)
+        edge_bin[e] = face_bin[f]
+        return face_bin[fpos], len(used), edge_bin
 
     def _build_one(self, seg_face, q0, q1, edge_splits=None, sources: bool = False):
         """:meth:`build_graph` of one bin."""

@@ -99,26 +99,33 @@ def region_neighbours(
     # two faces that receive no segment and are one region each: their one interval on a
     # smooth edge between them is the whole edge, so they pair up when the edge is longer than
     # the two margins; the intervals are looked at only on the other smooth edges
-    E = scene.edges
     nf = scene.n_faces
     whole = np.bincount(regions.face, minlength=nf) == 1
     whole[segs.face] = False
     reg_of = np.full(nf, -1)
     reg_of[regions.face] = np.arange(len(regions.face))
+    rest, (fa, fb), (ga, gb) = whole_face_pairs(scene, eps, smooth, whole)
+    near = np.zeros(nf, bool)
+    near[ga] = near[gb] = True
+    idx = np.flatnonzero(near[regions.face])
+    a, b = neighbours_on_edges(scene, eps, rest, edge_intervals(scene, _subset(regions, idx), verts, rest))
+    ra, rb = reg_of[fa], reg_of[fb]
+    return G.unique_pairs(np.r_[idx[a], np.minimum(ra, rb)], np.r_[idx[b], np.maximum(ra, rb)])
+
+
+def whole_face_pairs(scene, eps: float, smooth: np.ndarray, whole: np.ndarray):
+    """Two faces that are one region each (``whole``) on a smooth welded edge: their one interval
+    on it is the whole edge, so they pair up when the edge is longer than the two margins.
+    Returns ``smooth`` without those edges (where the intervals are still to be looked at), the
+    face pairs (a, b) that join, and the two faces of each edge left (a, b)."""
+    E, V = scene.edges, scene.vertices
     wid, f0, f1, e0, e1 = _two_faces(scene, smooth)
-    V = scene.vertices
-    L = np.maximum(U.norm(V[E[e0, 1]] - V[E[e0, 0]]),
-                   U.norm(V[E[e1, 1]] - V[E[e1, 0]]))
+    L = np.maximum(U.norm(V[E[e0, 1]] - V[E[e0, 0]]), U.norm(V[E[e1, 1]] - V[E[e1, 0]]))
     direct = whole[f0] & whole[f1]
     fast = direct & (L > 2 * Tolerances(eps).merge_points)
     rest = smooth.copy()
     rest[wid[direct]] = False
-    near = np.zeros(nf, bool)
-    near[f0[~direct]] = near[f1[~direct]] = True
-    idx = np.flatnonzero(near[regions.face])
-    a, b = neighbours_on_edges(scene, eps, rest, edge_intervals(scene, _subset(regions, idx), verts, rest))
-    ra, rb = reg_of[f0[fast]], reg_of[f1[fast]]
-    return G.unique_pairs(np.r_[idx[a], np.minimum(ra, rb)], np.r_[idx[b], np.maximum(ra, rb)])
+    return rest, (f0[fast], f1[fast]), (f0[~direct], f1[~direct])
 
 
 def _two_faces(scene, smooth: np.ndarray):

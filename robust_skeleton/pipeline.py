@@ -17,13 +17,13 @@ from .assemble import assemble
 from .check import area_check, fallback, restore_missing
 from .classify import (
     _subset,
-    _two_faces,
     classify,
     edge_intervals,
     manifold_edges,
     neighbours_on_edges,
     region_neighbours,
     smooth_edges,
+    whole_face_pairs,
 )
 from .intersections import compute_ielements
 from .lights import LIGHTS, Light
@@ -422,21 +422,15 @@ def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, 
     at[own] = np.arange(len(own))
     at_face = np.full(scene.n_faces, -1)
     at_face[whole] = len(own) + np.arange(len(whole))
-    # two whole faces on a smooth edge pair up directly when the edge is longer than the two
-    # margins (as in region_neighbours); the intervals are looked at on the other smooth edges
-    wid, f0, f1, e0, e1 = _two_faces(scene, smooth)
-    E, V = scene.edges, scene.vertices
-    L = np.maximum(U.norm(V[E[e0, 1]] - V[E[e0, 0]]), U.norm(V[E[e1, 1]] - V[E[e1, 0]]))
-    direct = (at_face[f0] >= 0) & (at_face[f1] >= 0)
-    fast = direct & (L > 2 * Tolerances(eps).merge_points)
-    rest = smooth.copy()
-    rest[wid[direct]] = False
+    # two whole faces on a smooth edge pair up directly (as in region_neighbours); the intervals
+    # are looked at on the other smooth edges
+    rest, (fa, fb), _ = whole_face_pairs(scene, eps, smooth, at_face >= 0)
     kp = own_mask[shared.on_pieces[2]] & rest[shared.on_pieces[0]]
     kf = (at_face[shared.on_faces[2]] >= 0) & rest[shared.on_faces[0]]
     iv = [np.r_[x[kp], y[kf]] for x, y in zip(shared.on_pieces, shared.on_faces, strict=True)]
     iv[2] = np.r_[at[shared.on_pieces[2][kp]], at_face[shared.on_faces[2][kf]]]
     a, b = neighbours_on_edges(scene, eps, rest, tuple(iv))
-    a, b = np.r_[a, at_face[f0[fast]]], np.r_[b, at_face[f1[fast]]]
+    a, b = np.r_[a, at_face[fa]], np.r_[b, at_face[fb]]
     idx = np.full(n_cells, -1)
     idx[solo] = np.arange(len(solo))
     to_sub = np.r_[idx[cell], len(solo) + np.arange(len(whole))]

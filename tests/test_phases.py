@@ -416,13 +416,25 @@ def test_a_free_ray_near_its_regions_outline_is_probed():
     assert tr.solid_face[0] < 0 and len(tr.graze_ray) == 0
 
 
+def _split_input(sc: Scene, sun: Sun):
+    """The skeleton's boundary segments of a scene under a sun in their faces' frames, as the
+    split takes them: (eps, face, start, end)."""
+    from robust_skeleton.intersections import compute_ielements
+    from robust_skeleton.pipeline import _Timer, default_eps
+    from robust_skeleton.regions import segments_2d
+    from robust_skeleton.skeleton import build_skeleton, edge_sides
+
+    eps = default_eps(sc)
+    tracer = Tracer(sc, eps)
+    iel = compute_ielements(sc, eps, tracer.tri_ids)
+    _, segs = build_skeleton(sc, sun, eps, tracer, iel, _Timer(), edge_sides(sc, sun, eps))
+    return (eps, *segments_2d(sc, segs, eps))
+
+
 def test_cycles_traced_in_chunks_equal_one_pass():
     """Faces' cycles are traced in chunks of faces to bound memory: the half-edges, cycles, areas
     and their order must be those of a single pass over all faces (later phases index them)."""
     from robust_skeleton.arrangement import Arrangement, Graph
-    from robust_skeleton.pipeline import default_eps
-    from robust_skeleton.regions import segments_2d
-    from robust_skeleton.skeleton import build_skeleton, edge_sides
 
     b = Builder()
     for i in range(4):  # a ground of 4 x 2 tiles
@@ -434,16 +446,9 @@ def test_cycles_traced_in_chunks_equal_one_pass():
             _plate(b, x, y, x + 2, y + 2, 1.0 + 0.1 * (i + 3 * j))
     V, F = b.arrays()
     sc = Scene.from_polygons(V, F)
-    sun = Sun((0.3, 0.2, -1.0))
-    eps = default_eps(sc)
-    tracer = Tracer(sc, eps)
-    from robust_skeleton.intersections import compute_ielements
-    from robust_skeleton.pipeline import _Timer
-
-    iel = compute_ielements(sc, eps, tracer.tri_ids)
-    _, segs = build_skeleton(sc, sun, eps, tracer, iel, _Timer(), edge_sides(sc, sun, eps))
+    eps, *split_input = _split_input(sc, Sun((0.3, 0.2, -1.0)))
     arr = Arrangement(sc, eps)
-    graph, verts = arr.build_graph(*segments_2d(sc, segs, eps))
+    graph, verts = arr.build_graph(*split_input)
     # edges in any order (a spliced graph is not sorted by face)
     p = np.random.default_rng(3).permutation(len(graph.face))
     graph = Graph(graph.face[p], graph.u[p], graph.v[p], graph.constraint[p])
@@ -962,10 +967,6 @@ def test_a_split_built_in_bins_is_one_build(monkeypatch):
     with the same flags, still exact by the oracle."""
     from robust_skeleton import arrangement
     from robust_skeleton.arrangement import Arrangement
-    from robust_skeleton.intersections import compute_ielements
-    from robust_skeleton.pipeline import _Timer, default_eps
-    from robust_skeleton.regions import segments_2d
-    from robust_skeleton.skeleton import build_skeleton, edge_sides
 
     b = Builder()
     b.grid(-4, -4, 4, 4, 10, 10, tri=True)  # a welded ground: one group of many faces
@@ -975,11 +976,7 @@ def test_a_split_built_in_bins_is_one_build(monkeypatch):
     V, F = b.arrays()
     sc = Scene.from_polygons(V, F)
     sun = Sun((0.35, 0.2, -1.0))
-    eps = default_eps(sc)
-    tracer = Tracer(sc, eps)
-    iel = compute_ielements(sc, eps, tracer.tri_ids)
-    _, segs = build_skeleton(sc, sun, eps, tracer, iel, _Timer(), edge_sides(sc, sun, eps))
-    sf, q0, q1 = segments_2d(sc, segs, eps)
+    eps, sf, q0, q1 = _split_input(sc, sun)
     arr = Arrangement(sc, eps)
     g1, v1, s1 = arr.build_graph(sf, q0, q1, sources=True)
     monkeypatch.setattr(arrangement, "BIN_SEGMENTS", 1)
