@@ -502,6 +502,18 @@ def _arcs(scene: Scene, light, eps: float, tracer: Tracer, sil, occ, node_edge, 
     X0, ok0 = _project_to_face(scene, light, P0, rec_face)
     X1, ok1 = _project_to_face(scene, light, P1, rec_face)
     ok = ok0 & ok1 & (U.norm(X1 - X0) > Tolerances(eps).min_segment)
+    # the lit arcs beside an arc whose shadow on a face ends near that face's outline
+    oka = np.flatnonzero(ok[: len(rec_arc)])
+    xa, xf = _beside_receivers(scene, light, eps, arc_edge, lit, rec_arc[oka], rec_face[oka],
+                               X0[oka], X1[oka])
+    if xa.size:
+        Q0 = A[xa] + (B - A)[xa] * t0[xa, None]
+        Q1 = A[xa] + (B - A)[xa] * t1[xa, None]
+        Y0, okq0 = _project_to_face(scene, light, Q0, xf)
+        Y1, okq1 = _project_to_face(scene, light, Q1, xf)
+        P0, P1, rec_face = np.r_[P0, Q0], np.r_[P1, Q1], np.r_[rec_face, xf]
+        X0, X1 = np.r_[X0, Y0], np.r_[X1, Y1]
+        ok = np.r_[ok, okq0 & okq1 & (U.norm(Y1 - Y0) > Tolerances(eps).min_segment)]
     seg = Segments(rec_face[ok], X0[ok], X1[ok])
     seg = _spill_to_neighbours(scene, light, eps, seg, P0[ok], P1[ok])
     ep = np.full((len(a0), 2, 3), np.nan)
@@ -732,6 +744,48 @@ def _edge_on_segments(scene: Scene, light, eps, iel: IElements, sil, ce, ct, oth
     return Segments(fi, P, Q)
 
 
+def _outline_distance(scene: Scene, f: np.ndarray, q: np.ndarray):
+    """Distance of each 2-D point q[i] (in the frame of face f[i]) to every edge of its face:
+    (point index, corner of the edge, distance), one row per point and edge."""
+    c2d = scene.corner_2d()
+    c, k = G.csr_gather(scene.face_offsets, f)
+    rep = np.repeat(np.arange(len(f)), k)
+    a = c2d[c]
+    ab = c2d[scene.corner_next[c]] - a
+    t = np.clip(U.rowdot(q[rep] - a, ab) / np.maximum(U.rowdot(ab, ab), 1e-300), 0, 1)
+    return rep, c, U.norm(q[rep] - (a + ab * t[:, None]))
+
+
+def _beside_receivers(scene: Scene, light, eps, arc_edge, lit, rec_arc, rec_face, X0, X1):
+    """Receivers for lit arcs from the lit arc beside them on their silhouette edge: where an
+    arc's shadow on a face ends, at their common node, within the receiver reach of that face's
+    outline, the arc beside it also goes to that face. The node can be where the shadow leaves
+    the face, or the arc beside can have missed it: its line, moved eps/2 to the free side,
+    passes beyond the edge of a face met at a grazing angle (a box's top edge whose shadow runs
+    along a roof slope's lower edge, 1.45 eps inside it, landed on a box top beyond). Its
+    projection is clipped by the split like any segment. Returns new (arc, face) pairs."""
+    z = np.zeros(0, dtype=np.int64)
+    if rec_arc.size == 0:
+        return z, z
+    cos = np.abs(U.rowdot(scene.face_normals[rec_face], light.travel(0.5 * (X0 + X1))))
+    R = Tolerances(eps).receiver_reach(cos)
+    na, nf = [], []
+    for end, q in enumerate(scene.face_xy(rec_face, X0, X1)):
+        rep, _, dist = _outline_distance(scene, rec_face, q)
+        near = np.zeros(len(rec_arc), bool)
+        near[rep[dist < R[rep]]] = True
+        i = np.flatnonzero(near)
+        nb = rec_arc[i] + (1 if end else -1)  # arcs are in node order along each edge
+        okb = (nb >= 0) & (nb < len(arc_edge))
+        okb[okb] = (arc_edge[nb[okb]] == arc_edge[rec_arc[i][okb]]) & lit[nb[okb]]
+        na.append(nb[okb])
+        nf.append(rec_face[i][okb])
+    a, f = G.unique_pairs(np.concatenate(na), np.concatenate(nf))
+    n = scene.n_faces + 1
+    new = ~np.isin(a * n + f, rec_arc * n + rec_face)
+    return a[new], f[new]
+
+
 def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Segments:
     """A boundary segment that ends near its receiver's edge also goes to the faces across that
     edge. Nodes merged within eps along a silhouette can hide a receiver change that, on a receiver
@@ -739,19 +793,13 @@ def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Seg
     faces by the split) close such gaps. Extra splits are harmless: equal pieces merge again."""
     if len(seg.face) == 0:
         return seg
-    c2d = scene.corner_2d()
     f = seg.face
     cos = np.abs(U.rowdot(scene.face_normals[f], light.travel(0.5 * (P0 + P1))))
     R = Tolerances(eps).receiver_reach(cos)
     new_f, new_a, new_b = [], [], []
-    # every segment against every edge of its face (the same edges for both ends)
-    c, k = G.csr_gather(scene.face_offsets, f)
-    rep = np.repeat(np.arange(len(f)), k)
-    a = c2d[c]
-    ab = c2d[scene.corner_next[c]] - a
+    # every segment against every edge of its face
     for q in scene.face_xy(f, seg.p0, seg.p1):
-        t = np.clip(U.rowdot(q[rep] - a, ab) / np.maximum(U.rowdot(ab, ab), 1e-300), 0, 1)
-        dist = U.norm(q[rep] - (a + ab * t[:, None]))
+        rep, c, dist = _outline_distance(scene, f, q)
         near = dist < R[rep]
         rs, cs = rep[near], c[near]
         # faces on those welded edges
