@@ -240,6 +240,29 @@ class Scene:
         return inv
 
     @cached_property
+    def welded_edge_rep(self) -> np.ndarray:
+        """Per welded edge, its representative: the first scene edge welded to it."""
+        we = self.welded_edge
+        rep = np.full(int(we.max()) + 1 if we.size else 0, -1, dtype=np.int64)
+        ids = np.flatnonzero(we >= 0)
+        rep[we[ids][::-1]] = ids[::-1]
+        return rep
+
+    @cached_property
+    def welded_edge_corners(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The corners on welded edges of faces that are not degenerate: their welded edge,
+        their face, and +1 where the corner starts at its welded edge's representative's first
+        vertex (welded), -1 where it starts at the other."""
+        E, we = self.edges, self.welded_edge
+        c = np.arange(len(self.corner_verts))
+        cw = we[self.corner_edge]
+        f = self.corner_face
+        ok = (cw >= 0) & ~self.degenerate_face[f]
+        c, cw, f = c[ok], cw[ok], f[ok]
+        same = self.weld[self.corner_verts[c]] == self.weld[E[self.welded_edge_rep[cw], 0]]
+        return cw, f, np.where(same, 1, -1)
+
+    @cached_property
     def degenerate_face(self) -> np.ndarray:
         """Faces with (almost) no area: they receive no boundaries and block nothing."""
         return self.face_area <= (self.diagonal * 1e-12) ** 2 + 1e-300

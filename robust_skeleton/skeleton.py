@@ -164,23 +164,13 @@ def edge_sides(scene: Scene, light, eps: float) -> tuple[np.ndarray, np.ndarray,
     """Per welded edge: its representative scene edge, and how many of its faces lie on the +
     and on the - side of it, seen from the light (faces seen edge-on count on neither). Uses
     welded topology; face orientation plays no part (seed 6.2.1)."""
-    E = scene.edges
-    we = scene.welded_edge
-    n_we = int(we.max()) + 1 if we.size else 0
-    # representative original edge of each welded edge
-    rep = np.full(n_we, -1, dtype=np.int64)
-    ids = np.flatnonzero(we >= 0)
-    rep[we[ids][::-1]] = ids[::-1]
-    c = np.arange(len(scene.corner_verts))
-    cw = we[scene.corner_edge]
-    f = scene.corner_face
-    ok = (cw >= 0) & ~scene.degenerate_face[f]
-    c, cw, f = c[ok], cw[ok], f[ok]
-    same = scene.weld[scene.corner_verts[c]] == scene.weld[E[rep[cw], 0]]
-    n = scene.face_normals[f]
-    q = scene.face_centroid[f]
-    edge_on = light.edge_on(n, q, scene.face_diameter[f], eps)
-    side = np.where(edge_on, 0, np.where(same, 1, -1) * np.sign(light.plane_side(n, q)))
+    rep = scene.welded_edge_rep
+    n_we = len(rep)
+    cw, f, sense = scene.welded_edge_corners
+    # each face's side once (its faces seen edge-on on neither), then each corner's
+    n, q = scene.face_normals, scene.face_centroid
+    face_side = np.where(light.edge_on(n, q, scene.face_diameter, eps), 0, np.sign(light.plane_side(n, q)))
+    side = sense * face_side[f]
     pos = np.bincount(cw, weights=side > 0, minlength=n_we)
     neg = np.bincount(cw, weights=side < 0, minlength=n_we)
     return rep, pos, neg
@@ -295,34 +285,41 @@ def _crossings(scene, light, sil, gp0, gp1, gid, eps, chunk=4000):
     silhouette edges in chunks to bound memory."""
     V, E = scene.vertices, scene.edges
     grid = _ChartGrid(light, gp0, gp1, eps, near=(G.take_rows(V, E[sil, 0]), G.take_rows(V, E[sil, 1])))
+    # per edge, once: each other edge's wedge normal, its norm and the edge's length
+    ng = light.wedge_normals(gp0, gp1)
+    g_edge = (ng, U.norm(ng), U.norm(gp1 - gp0))
     out = U.parallel_map(lambda i: _crossings_chunk(scene, light, grid, sil, gp0, gp1, gid, eps,
-                                                    np.arange(i, min(i + chunk, len(sil)))),
+                                                    np.arange(i, min(i + chunk, len(sil))), g_edge),
                          range(0, max(len(sil), 1), chunk))
     return (np.concatenate([o[0] for o in out]), np.concatenate([o[1] for o in out]),
             np.concatenate([o[2] for o in out]), sum(o[3] for o in out))
 
 
-def _crossings_chunk(scene, light, grid, sil_all, gp0, gp1, gid, eps, part):
+def _crossings_chunk(scene, light, grid, sil_all, gp0, gp1, gid, eps, part, g_edge):
     V = scene.vertices
     E = scene.edges
     sil = sil_all[part]
-    si, gi = grid.candidates(G.take_rows(V, E[sil, 0]), G.take_rows(V, E[sil, 1]))
+    Ae, Be = G.take_rows(V, E[sil, 0]), G.take_rows(V, E[sil, 1])
+    si, gi = grid.candidates(Ae, Be)
     keep = gid[gi] != sil[si]
     si, gi = si[keep], gi[keep]
-    A, B = G.take_rows(V, E[sil[si], 0]), G.take_rows(V, E[sil[si], 1])
-    G0, G1 = gp0[gi], gp1[gi]
-    eAB = B - A
-    lenA = U.norm(eAB)
-    ng = light.wedge_normals(G0, G1)
-    ne = light.wedge_normals(A, B)
+    # the chunk's silhouette edges: wedge normal, its norm, length (each pair gathers its own)
+    ee = Be - Ae
+    ne_e = light.wedge_normals(Ae, Be)
+    A, B = G.take_rows(Ae, si), G.take_rows(Be, si)
+    G0, G1 = G.take_rows(gp0, gi), G.take_rows(gp1, gi)
+    eAB = G.take_rows(ee, si)
+    lenA = U.norm(ee)[si]
+    ng = G.take_rows(g_edge[0], gi)
+    ne = G.take_rows(ne_e, si)
     den_s = U.rowdot(ng, eAB)
     den_u = U.rowdot(ne, G1 - G0)
-    ng_n = U.norm(ng)
-    ne_n = U.norm(ne)
+    ng_n = g_edge[1][gi]
+    ne_n = U.norm(ne_e)[si]
     with np.errstate(divide="ignore", invalid="ignore"):
         s = U.rowdot(ng, G0 - A) / den_s
         u = U.rowdot(ne, A - G0) / den_u
-    lenG = U.norm(G1 - G0)
+    lenG = g_edge[2][gi]
     tol_s = eps / np.maximum(lenA, 1e-300)
     tol_u = eps / np.maximum(lenG, 1e-300)
     # non-degenerate crossing: the edge is not (almost) inside the wedge of g
@@ -399,8 +396,7 @@ def _nodes(scene: Scene, light, eps: float, iel: IElements, sil: np.ndarray):
     ns = len(sil)
     # every distinct geometric edge, plus the i-edges, may cross a silhouette edge
     we = scene.welded_edge
-    first = np.unique(we[we >= 0], return_index=True)[1]
-    reps_all = np.flatnonzero(we >= 0)[first]
+    reps_all = scene.welded_edge_rep[scene.welded_edge_rep >= 0]
     gp0 = np.concatenate([G.take_rows(V, E[reps_all, 0]), iel.edge_p0])
     gp1 = np.concatenate([G.take_rows(V, E[reps_all, 1]), iel.edge_p1])
     gid = np.concatenate([reps_all, -1 - np.arange(len(iel.edge_p0))])
