@@ -763,23 +763,25 @@ def _beside_receivers(scene: Scene, light, eps, arc_edge, lit, rec_arc, rec_face
     z = np.zeros(0, dtype=np.int64)
     if rec_arc.size == 0:
         return z, z
-    cos = np.abs(U.rowdot(scene.face_normals[rec_face], light.travel(0.5 * (X0 + X1))))
-    R = Tolerances(eps).receiver_reach(cos)
-    na, nf = [], []
-    for end, q in enumerate(scene.face_xy(rec_face, X0, X1)):
-        rep, _, dist = _outline_distance(scene, rec_face, q)
-        near = np.zeros(len(rec_arc), bool)
-        near[rep[dist < R[rep]]] = True
-        i = np.flatnonzero(near)
-        nb = rec_arc[i] + (1 if end else -1)  # arcs are in node order along each edge
-        okb = (nb >= 0) & (nb < len(arc_edge))
-        okb[okb] = (arc_edge[nb[okb]] == arc_edge[rec_arc[i][okb]]) & lit[nb[okb]]
-        na.append(nb[okb])
-        nf.append(rec_face[i][okb])
-    a, f = G.unique_pairs(np.concatenate(na), np.concatenate(nf))
     n = scene.n_faces + 1
-    new = ~np.isin(a * n + f, rec_arc * n + rec_face)
-    return a[new], f[new]
+    have = np.unique(rec_arc * n + rec_face)
+    na, nf = [], []
+    for end, X in enumerate((X0, X1)):
+        # the lit arc beside this end (arcs are in node order along each edge), if it does not
+        # land on the face already; then only those ends are measured
+        nb = rec_arc + (1 if end else -1)
+        i = np.flatnonzero((nb >= 0) & (nb < len(arc_edge)))
+        i = i[(arc_edge[nb[i]] == arc_edge[rec_arc[i]]) & lit[nb[i]]]
+        i = i[~G.in_sorted(nb[i] * n + rec_face[i], have)]
+        f = rec_face[i]
+        cos = np.abs(U.rowdot(scene.face_normals[f], light.travel(0.5 * (X0[i] + X1[i]))))
+        R = Tolerances(eps).receiver_reach(cos)
+        rep, _, dist = _outline_distance(scene, f, scene.face_xy(f, X[i])[0])
+        near = np.zeros(len(i), bool)
+        near[rep[dist < R[rep]]] = True
+        na.append(nb[i[near]])
+        nf.append(f[near])
+    return G.unique_pairs(np.concatenate(na), np.concatenate(nf))
 
 
 def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Segments:
