@@ -35,10 +35,12 @@ def sample_points(scene, regions: Regions, verts, arr, ranks=(0, 3), fracs=(0.5,
     # region orientation (positive = CCW); unsplit faces are CCW in their frame by construction
     area = np.bincount(ridx, weights=U.cross2(xy, G.take_rows(xy, nxt)), minlength=len(n))
     sgn = np.where(area >= 0, 1.0, -1.0)
-    o = np.lexsort((-L, ridx))
-    pos = np.arange(len(o)) - np.repeat(regions.offsets[:-1], n)
-    rank = np.empty(len(o), dtype=np.int64)
-    rank[o] = pos
+    if ranks[1] <= 4 and n.all() and np.isfinite(L).all():
+        rank = G.top_ranks_in_rows(L, regions.offsets, ranks[1])  # the lexsort's ranks below
+    else:
+        o = np.lexsort((-L, ridx))
+        rank = np.empty(len(o), dtype=np.int64)
+        rank[o] = np.arange(len(o)) - np.repeat(regions.offsets[:-1], n)
     sel = (rank >= ranks[0]) & (rank < ranks[1])
     pick = np.tile(np.flatnonzero(sel), len(fracs))
     frac = np.repeat(np.asarray(fracs, dtype=np.float64), int(sel.sum()))

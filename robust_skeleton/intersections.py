@@ -100,14 +100,29 @@ def _x_overlaps_in_cells(key: np.ndarray, item: np.ndarray, lo_rank: np.ndarray,
         yield it[pa], it[pb], cells[g[pa]]
 
 
-def _cross_points(T: np.ndarray, n: np.ndarray, q: np.ndarray, eps, on_plane=None):
-    """Points where triangles T cross the planes (n unit, through q): 6 candidates (3 edge
-    crossings, 3 vertices on the plane) with validity, plus per-edge parameters. Corners within
-    ``eps`` (per pair) of the plane, or flagged in ``on_plane`` (m,3), lie on it."""
+def _plane_dist(T: np.ndarray, n: np.ndarray, q: np.ndarray, eps, on_plane=None) -> np.ndarray:
+    """Signed distances (m,3) of the corners of triangles T to the planes (n unit, through q);
+    0 for corners within ``eps`` (per pair) of the plane, or flagged in ``on_plane`` (m,3)."""
     d = np.einsum("mkj,mj->mk", T - q[:, None, :], n)
     d = np.where(np.abs(d) <= np.reshape(eps, (-1, 1)), 0.0, d)
     if on_plane is not None:
         d = np.where(on_plane, 0.0, d)
+    return d
+
+
+def _meets_plane(d: np.ndarray) -> np.ndarray:
+    """Whether a triangle with corner distances d (:func:`_plane_dist`) meets the plane along a
+    segment: not lying in it, and neither all its corners strictly on one side nor one corner on
+    it with the others on one side (it then meets it in one point at most)."""
+    z = (d == 0).sum(1)
+    apart = (d > 0).all(1) | (d < 0).all(1) | ((z == 1) & (((d >= 0).all(1)) | ((d <= 0).all(1))))
+    return (z < 3) & ~apart
+
+
+def _cross_points(T: np.ndarray, d: np.ndarray):
+    """Points where triangles T cross the planes their corner distances d (:func:`_plane_dist`)
+    are taken to: 6 candidates (3 edge crossings, 3 vertices on the plane) with validity, plus
+    per-edge parameters."""
     dj = np.roll(d, -1, axis=1)
     Tj = np.roll(T, -1, axis=1)
     cross = d * dj < 0
@@ -116,7 +131,7 @@ def _cross_points(T: np.ndarray, n: np.ndarray, q: np.ndarray, eps, on_plane=Non
     pe = T + (Tj - T) * alpha[..., None]
     pts = np.concatenate([pe, T], axis=1)
     valid = np.concatenate([cross, d == 0], axis=1)
-    return d, pts, valid, alpha, cross
+    return pts, valid, alpha, cross
 
 
 def _edge_of_corners(two: np.ndarray) -> np.ndarray:
@@ -195,33 +210,29 @@ def _pair_elements(scene: Scene, eps: float, tn: np.ndarray, off: np.ndarray, w:
     thr = np.where(vp, rnd, eps)
     onA = vp[:, None] & on_a[keep]
     onB = vp[:, None] & on_b[keep]
-    dA, pA, vA, alA, crA = _cross_points(A, nB, B[:, 0], thr, onA)
-    dB, pB, vB, alB, crB = _cross_points(B, nA, A[:, 0], thr, onB)
-    coplanar = (dA == 0).all(1) | (dB == 0).all(1)
-
-    def apart(d):
-        # all corners strictly on one side, or one corner on the plane and the others on one side
-        # (the triangles then meet in one point at most)
-        z = (d == 0).sum(1)
-        return (d > 0).all(1) | (d < 0).all(1) | ((z == 1) & (((d >= 0).all(1)) | ((d <= 0).all(1))))
-
-    sepA = apart(dA)
-    sepB = apart(dB)
-    cand = ~coplanar & ~sepA & ~sepB & vA.any(1) & vB.any(1)
-    idx = np.flatnonzero(cand)
-    L = U.cross(nA[idx], nB[idx])
-    L = U.normalize(L)
-    sA = np.einsum("mkj,mj->mk", pA[idx], L)
-    sB = np.einsum("mkj,mj->mk", pB[idx], L)
+    # each triangle against the other's plane: coplanar pairs, and pairs that one plane leaves
+    # on one side (meeting in a point at most), go first; the crossings of the others follow
+    dA = _plane_dist(A, nB, B[:, 0], thr, onA)
+    k = np.flatnonzero(_meets_plane(dA))
+    a, b, A, B, nA, nB, thr, onB, dA = (x[k] for x in (a, b, A, B, nA, nB, thr, onB, dA))
+    dB = _plane_dist(B, nA, A[:, 0], thr, onB)
+    k = np.flatnonzero(_meets_plane(dB))
+    a, b, A, B, nA, nB, dA, dB = (x[k] for x in (a, b, A, B, nA, nB, dA, dB))
+    pA, vA, alA, crA = _cross_points(A, dA)
+    pB, vB, alB, crB = _cross_points(B, dB)
+    L = U.normalize(U.cross(nA, nB))
+    sA = np.einsum("mkj,mj->mk", pA, L)
+    sB = np.einsum("mkj,mj->mk", pB, L)
     big = 1e300
-    aminv = np.where(vA[idx], sA, big).min(1)
-    amaxv = np.where(vA[idx], sA, -big).max(1)
-    bminv = np.where(vB[idx], sB, big).min(1)
-    bmaxv = np.where(vB[idx], sB, -big).max(1)
+    aminv = np.where(vA, sA, big).min(1)
+    amaxv = np.where(vA, sA, -big).max(1)
+    bminv = np.where(vB, sB, big).min(1)
+    bmaxv = np.where(vB, sB, -big).max(1)
     lo = np.maximum(aminv, bminv)
     hi = np.minimum(amaxv, bmaxv)
     ok = hi >= lo - eps
-    idx, L, sA, sB, lo, hi = idx[ok], L[ok], sA[ok], sB[ok], lo[ok], hi[ok]
+    idx = np.flatnonzero(ok)
+    L, sA, sB, lo, hi = L[ok], sA[ok], sB[ok], lo[ok], hi[ok]
     # end points: the candidate points whose parameter attains lo / hi
     allp = np.concatenate([pA[idx], pB[idx]], axis=1)
     alls = np.concatenate(

@@ -188,16 +188,27 @@ def silhouette_edges(scene: Scene, light, eps: float, sides=None) -> tuple[np.nd
     occ = np.where(pos[wsil] > 0, 1, -1)
     # drop edges whose line set with the light is not one-dimensional (edges along light rays)
     if reps.size:
-        Pn = (V - scene.center) / scene.diagonal
-        a, b = Pn[E[reps, 0]], Pn[E[reps, 1]]
-        lg = light.generator_equations_normalized(scene.center, scene.diagonal)
-        eqs = np.concatenate(
-            [np.broadcast_to(lg, (len(reps),) + lg.shape), PR.edge_equations(a, b)[:, None, :]],
-            axis=1,
-        )
-        dim = PR.variety_dimension(eqs)
-        keep = dim == 1
-        reps, occ = reps[keep], occ[keep]
+        # only an edge within a small angle of the light's rays through it can be such an edge
+        # (at 1e-3 rad the equations' rank is far from the test's 1e-9): the others keep their
+        # dimension 1 without the SVD
+        # (the sine of that angle: for a lamp, its distance to the edge's line over its distance to
+        # the edge's farther end; the wedge normal's norm is the edge's length times that distance)
+        a, b = G.take_rows(V, E[reps, 0]), G.take_rows(V, E[reps, 1])
+        far = np.maximum(light.distance(a), light.distance(b))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sin = U.norm(light.wedge_normals(a, b)) / (U.norm(b - a) * np.where(np.isinf(far), 1.0, far))
+        ask = np.flatnonzero(~(sin >= 1e-3))
+        if ask.size:
+            Pn = (V - scene.center) / scene.diagonal
+            a, b = Pn[E[reps[ask], 0]], Pn[E[reps[ask], 1]]
+            lg = light.generator_equations_normalized(scene.center, scene.diagonal)
+            eqs = np.concatenate(
+                [np.broadcast_to(lg, (len(ask),) + lg.shape), PR.edge_equations(a, b)[:, None, :]],
+                axis=1,
+            )
+            keep = np.ones(len(reps), bool)
+            keep[ask] = PR.variety_dimension(eqs) == 1
+            reps, occ = reps[keep], occ[keep]
     return reps, occ
 
 
@@ -740,16 +751,22 @@ def _edge_on_segments(scene: Scene, light, eps, iel: IElements, sil, ce, ct, oth
     return Segments(fi, P, Q)
 
 
-def _outline_distance(scene: Scene, f: np.ndarray, q: np.ndarray):
-    """Distance of each 2-D point q[i] (in the frame of face f[i]) to every edge of its face:
-    (point index, corner of the edge, distance), one row per point and edge."""
+def _outline_distance(scene: Scene, f: np.ndarray, *qs: np.ndarray):
+    """Distance of each 2-D point q[i] (in the frame of face f[i]) to every edge of its face, for
+    one or more point arrays q over the same faces: (point index, corner of the edge, distance of
+    each q's point), one row per point and edge (the edges gathered once for all of them)."""
     c2d = scene.corner_2d()
     c, k = G.csr_gather(scene.face_offsets, f)
     rep = np.repeat(np.arange(len(f)), k)
     a = c2d[c]
     ab = c2d[scene.corner_next[c]] - a
-    t = np.clip(U.rowdot(q[rep] - a, ab) / np.maximum(U.rowdot(ab, ab), 1e-300), 0, 1)
-    return rep, c, U.norm(q[rep] - (a + ab * t[:, None]))
+    ab2 = np.maximum(U.rowdot(ab, ab), 1e-300)
+    out = []
+    for q in qs:
+        qr = G.take_rows(q, rep)
+        t = np.clip(U.rowdot(qr - a, ab) / ab2, 0, 1)
+        out.append(U.norm(qr - (a + ab * t[:, None])))
+    return (rep, c, *out)
 
 
 def _beside_receivers(scene: Scene, light, eps, arc_edge, lit, rec_arc, rec_face, X0, X1):
@@ -796,8 +813,8 @@ def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Seg
     R = Tolerances(eps).receiver_reach(cos)
     new_f, new_a, new_b = [], [], []
     # every segment against every edge of its face
-    for q in scene.face_xy(f, seg.p0, seg.p1):
-        rep, c, dist = _outline_distance(scene, f, q)
+    rep, c, *dists = _outline_distance(scene, f, *scene.face_xy(f, seg.p0, seg.p1))
+    for dist in dists:
         near = dist < R[rep]
         rs, cs = rep[near], c[near]
         # faces on those welded edges

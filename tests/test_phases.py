@@ -595,6 +595,67 @@ def test_unique_rows_is_numpy_unique():
         assert np.array_equal(u, u2) and np.array_equal(inv, inv2.reshape(-1))
 
 
+def test_top_ranks_in_rows_are_the_lexsorts_ranks():
+    """grouping.top_ranks_in_rows (sample_points' longest edges) gives the ranks of
+    np.lexsort((-values, row)) below k, k for the rest: ties (equal lengths of a box's edges) by
+    position, rows shorter than k."""
+    from robust_skeleton.grouping import offsets_from_sizes, top_ranks_in_rows
+
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        n = rng.integers(1, 9, int(rng.integers(1, 60)))
+        off = offsets_from_sizes(n)
+        v = rng.integers(0, 4, int(off[-1])) * rng.choice([1.0, 0.25])
+        row = np.repeat(np.arange(len(n)), n)
+        o = np.lexsort((-v, row))
+        rank = np.empty(len(o), np.int64)
+        rank[o] = np.arange(len(o)) - np.repeat(off[:-1], n)
+        for k in (1, 2, 3, 4):
+            assert np.array_equal(top_ranks_in_rows(v, off, k), np.minimum(rank, k))
+
+
+def test_edges_along_light_rays_are_found_without_asking_every_edge(monkeypatch):
+    """silhouette_edges leaves an edge out when its line set with the light is not 1-D (it runs
+    along a light ray, or ends on a lamp). Only edges within 1e-3 rad of the light's rays through
+    them are asked (predicates.variety_dimension, an SVD per edge); asking every silhouette edge
+    gives the same silhouettes: boxes under suns and lamps, among them a sun 5e-4 rad off the
+    vertical (the boxes' vertical edges are asked, and kept) and lamps on an edge's line and on
+    a vertex."""
+    from robust_skeleton import PointLight
+    from robust_skeleton import predicates as PR
+    from robust_skeleton.pipeline import default_eps
+    from robust_skeleton.skeleton import edge_sides, silhouette_edges
+
+    b = Builder()
+    b.box((0, 0, 0), (1, 1, 1))
+    b.box((2, 0.2, 0), (2.5, 0.8, 0.7))
+    sc = Scene.from_polygons(*b.arrays())
+    eps = default_eps(sc)
+    V, E = sc.vertices, sc.edges
+    lights = [Sun((0.4, 0.3, -1.0)), Sun((5e-4, 0, -1.0)), Sun((1.0, 0.2, -0.1)), PointLight((0.3, 0.4, 3.0)),
+              PointLight(tuple(V[E[0, 0]] + 2 * (V[E[0, 1]] - V[E[0, 0]]))), PointLight(tuple(V[E[0, 0]]))]
+    real = PR.variety_dimension
+    asked = []
+
+    def counting(eqs, rtol=1e-9):
+        asked.append(len(eqs))
+        return real(eqs, rtol)
+
+    monkeypatch.setattr(PR, "variety_dimension", counting)
+    for light in lights:
+        n0 = len(asked)
+        fast = silhouette_edges(sc, light, eps)[0]
+        rep, pos, neg = edge_sides(sc, light, eps)
+        reps = rep[np.flatnonzero(((pos > 0) ^ (neg > 0)) & (rep >= 0))]
+        Pn = (V - sc.center) / sc.diagonal
+        lg = light.generator_equations_normalized(sc.center, sc.diagonal)
+        eqs = np.concatenate([np.broadcast_to(lg, (len(reps),) + lg.shape),
+                              PR.edge_equations(Pn[E[reps, 0]], Pn[E[reps, 1]])[:, None, :]], axis=1)
+        assert np.array_equal(fast, reps[real(eqs) == 1]), light
+        if light == lights[1]:
+            assert sum(asked[n0:]) == 8 and len(fast) == len(reps)  # the 8 vertical edges, kept
+
+
 def test_unique_small_is_numpy_unique():
     """grouping.unique_small (the tracer's vertex list, the blocker fan's rays) gives np.unique's
     values and inverse for small non-negative integers: repeats, gaps, one value, none."""
