@@ -39,6 +39,9 @@ class Trace:
         return out
 
 
+FACES_AT_PART = 50_000  # Tracer.faces_at: events per part, at least
+
+
 class _TriangleGrid:
     """Triangles hashed into uniform 3-D grids, one per size class (a fine mesh on a coarse
     ground would otherwise set one cell size for all): which triangles lie near given points."""
@@ -116,6 +119,7 @@ class Tracer:
         self._count_lock = threading.Lock()
         self._lazy_lock = threading.RLock()
         self._grid = None
+        self._tri_unit = None
         self._across = None
 
     @property
@@ -192,6 +196,14 @@ class Tracer:
             if self._grid is None:
                 self._grid = _TriangleGrid(self.tri_v, self.tri_ids, self.eps)
             return self._grid
+
+    @property
+    def tri_unit(self) -> np.ndarray:
+        """The triangles' unit normals (zero for degenerate ones), made on first use."""
+        with self._lazy_lock:
+            if self._tri_unit is None:
+                self._tri_unit = U.normalize(self.tri_n)
+            return self._tri_unit
 
     def in_plane_of(self, tri: np.ndarray, face: np.ndarray) -> np.ndarray:
         """Whether each triangle lies in the plane of the paired face (every corner within
@@ -441,11 +453,18 @@ class Tracer:
         if len(rays) == 0 or self.empty:
             return z, z
         X = O[rays] + D[rays] * t[:, None]
-        q, tri = self.grid.near(X, Tolerances(self.eps).near_surface)
-        T = self.tri_v[tri]
-        n = U.normalize(self.tri_n[tri])
-        near = np.abs(U.rowdot(X[q] - T[:, 0], n)) <= Tolerances(self.eps).near_surface
-        q, tri, T = q[near], tri[near], T[near]
-        cls, _ = P.classify_stab(O[rays[q]], D[rays[q]], T, self.tri_real[tri], self.eps)
-        ok = cls != P.MISS
-        return G.unique_pairs(q[ok], self.tri_face[tri[ok]])
+        grid, unit = self.grid, self.tri_unit
+        r = Tolerances(self.eps).near_surface
+
+        def part(sl):  # the events are independent: parts side by side
+            q, tri = grid.near(X[sl], r)
+            T = G.take_rows(self.tri_v, tri)
+            near = np.abs(U.rowdot(X[sl][q] - T[:, 0], G.take_rows(unit, tri))) <= r
+            q, tri, T = q[near], tri[near], T[near]
+            ray = rays[sl][q]
+            cls, _ = P.classify_stab(O[ray], D[ray], T, self.tri_real[tri], self.eps)
+            ok = cls != P.MISS
+            return q[ok] + sl.start, self.tri_face[tri[ok]]
+
+        parts = U.parallel_map(part, U.even_slices(len(rays), U.n_threads(), FACES_AT_PART))
+        return G.unique_pairs(np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))

@@ -84,16 +84,45 @@ class Segments:
     p1: np.ndarray
 
 
+FACE_PART = 100_000  # _face_parts: items per part, at least
+
+
+def _face_parts(face: np.ndarray) -> list[np.ndarray]:
+    """The items split into a part per thread by face (every face's items in one part, each
+    part in item order), for work that is per face: one part when there are few items."""
+    k = U.n_threads() if len(face) >= 2 * FACE_PART else 1
+    if k <= 1:
+        return [np.arange(len(face))]
+    cuts = np.unique(np.quantile(face, np.linspace(0.0, 1.0, k + 1)[1:-1]).astype(np.int64))
+    part = np.searchsorted(cuts, face, side="right")
+    o = np.argsort(part, kind="stable")
+    return np.split(o, np.searchsorted(part[o], np.arange(1, len(cuts) + 1)))
+
+
 def join_collinear(scene: Scene, segs: Segments, eps: float) -> Segments:
     """The segments with those of one face that lie on one line (every end within
     ``Tolerances.collinear`` of the longest one's line) and touch or overlap joined into one,
     from the lowest end to the highest along it, for the split: an arc cut at its nodes casts
     its pieces end to end on one line (about half of all segments), and the split's cost grows
     with them. The classifier keeps the pieces (a piece a few eps long near a face's edge marks
-    that edge as one a boundary runs along). A segment joined to none is returned as it was."""
+    that edge as one a boundary runs along). A segment joined to none is returned as it was.
+    Faces are independent: large inputs are joined in parts of faces side by side."""
+    parts = _face_parts(segs.face)
+    if len(parts) == 1:
+        return _join_collinear(scene, segs, eps)[1]
+    out = U.parallel_map(lambda ix: _join_collinear(scene, Segments(segs.face[ix], segs.p0[ix], segs.p1[ix]),
+                                                    eps), parts)
+    # each part's joined segments in the order of their first segment, as one call gives them
+    first = np.concatenate([ix[o[0]] for ix, o in zip(parts, out, strict=True)])
+    o = np.argsort(first, kind="stable")
+    return Segments(*(np.concatenate([getattr(x[1], k) for x in out])[o] for k in ("face", "p0", "p1")))
+
+
+def _join_collinear(scene: Scene, segs: Segments, eps: float) -> tuple[np.ndarray, Segments]:
+    """:func:`join_collinear` of one part, and each joined segment's first segment (its index)."""
     n = len(segs.face)
     if n < 2:
-        return segs
+        return np.arange(n), segs
     tol = Tolerances(eps).collinear
     f = segs.face
     q0, q1 = scene.face_xy(f, segs.p0, segs.p1)
@@ -156,7 +185,7 @@ def join_collinear(scene: Scene, segs: Segments, eps: float) -> Segments:
     p0 = np.where(single[:, None], segs.p0[lo_seg], P_lo)
     p1 = np.where(single[:, None], segs.p1[lo_seg], P_hi)
     keep = np.argsort(lo_seg, kind="stable")  # in the segments' order
-    return Segments(f[lo_seg][keep], p0[keep], p1[keep])
+    return lo_seg[keep], Segments(f[lo_seg][keep], p0[keep], p1[keep])
 
 
 # ----------------------------------------------------------------- silhouettes
@@ -386,7 +415,10 @@ def build_skeleton(
     )
     # one copy of each: a face met at an edge or corner receives an arc both as a coincident
     # receiver and from the spill across that edge, the same projection twice
-    first, _ = G.first_of_equal_rows(np.c_[segs.face, segs.p0, segs.p1])
+    # (equal rows have one face: parts of faces side by side, each part's firsts in order)
+    parts = _face_parts(segs.face)
+    first = np.sort(np.concatenate(U.parallel_map(
+        lambda ix: ix[G.first_of_equal_rows(np.c_[segs.face[ix], segs.p0[ix], segs.p1[ix]])[0]], parts)))
     segs = Segments(segs.face[first], segs.p0[first], segs.p1[first])
     sk = Skeleton(
         E[sil], sil, node_edge, node_t, node_point, node_kind, node_other, node_ngen, occ,

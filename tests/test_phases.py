@@ -804,6 +804,29 @@ def test_threads_give_the_same_result(monkeypatch):
         assert np.array_equal(x, y)
 
 
+def test_work_split_in_parts_gives_the_same_result(monkeypatch):
+    """Work split into parts of faces or of events when it is large (joining collinear
+    segments, dropping repeated ones, the faces at graze points) gives bit for bit the result of
+    one part: a small city under a sun and a lamp, with parts of a few items, 3 threads."""
+    from robust_skeleton import PointLight, raycast, skeleton
+
+    from .scenes import city_block
+
+    V, F = city_block(5, 5)
+    for light in (Sun((0.4, 0.3, -1.0)), PointLight((2.0, 3.0, 6.0))):
+        out = []
+        for small in (False, True):
+            if small:
+                monkeypatch.setenv("EXACT_SHADOWS_THREADS", "3")
+                monkeypatch.setattr(skeleton, "FACE_PART", 20)
+                monkeypatch.setattr(raycast, "FACES_AT_PART", 20)
+            res = compute_shadows(Scene.from_polygons(V, F), light)
+            out.append((res.vertices, res.face_offsets, res.corner_verts, res.lit, res.source_face))
+        monkeypatch.undo()
+        for x, y in zip(*out, strict=True):
+            assert np.array_equal(x, y)
+
+
 def test_parallel_map_keeps_order_and_stops_on_error(monkeypatch):
     """_util.parallel_map returns the parts' results in order (also for nested calls, which run
     serially) and re-raises a part's error, such as a cancel, with the parts not yet started
