@@ -40,6 +40,7 @@ class Trace:
 
 
 FACES_AT_PART = 50_000  # Tracer.faces_at: events per part, at least
+TRACE_PART = 50_000  # Tracer.trace: rays per part, at least
 
 
 class _TriangleGrid:
@@ -252,13 +253,38 @@ class Tracer:
     ) -> Trace:
         """Trace rays O + t D (D unit) for t in [tmin, tmax]; stop at the first FullStab face.
         ``ignore`` (per ray) names a face group (``group[face]``, default the face itself) that the
-        ray passes through unseen: a face does not shadow itself."""
+        ray passes through unseen: a face does not shadow itself. Many rays are traced in parts
+        side by side (each ray's trace is its own; the grazes come in the order of one part's)."""
+        r = len(O)
+        parts = U.even_slices(r, U.n_threads(), TRACE_PART)
+        if len(parts) == 1:
+            return self._trace_part(O, D, tmin, tmax, max_iter, ignore, group)[0]
+        tmin = np.broadcast_to(np.asarray(tmin, dtype=np.float64), (r,))
+        tmax = np.broadcast_to(np.asarray(tmax, dtype=np.float64), (r,))
+        out = U.parallel_map(lambda sl: self._trace_part(O[sl], D[sl], tmin[sl], tmax[sl], max_iter,
+                                                         None if ignore is None else ignore[sl], group),
+                             parts)
+        # one part lists its grazes by step of the march, each step's in ray order (a ray grazes
+        # once per step at most): the parts' grazes in that order
+        ray = np.concatenate([tr.graze_ray + sl.start for (tr, _), sl in zip(out, parts, strict=True)])
+        o = np.lexsort((ray, np.concatenate([it for _, it in out])))
+
+        def cat(name, per_ray=False):
+            x = np.concatenate([getattr(tr, name) for tr, _ in out])
+            return x if per_ray else x[o]
+
+        return Trace(cat("solid_face", True), cat("solid_t", True), ray[o], cat("graze_face"),
+                     cat("graze_tri"), cat("graze_class"), cat("graze_elem"), cat("graze_t"),
+                     cat("unresolved", True))
+
+    def _trace_part(self, O, D, tmin, tmax, max_iter, ignore, group) -> tuple[Trace, np.ndarray]:
+        """:meth:`trace` of one part, and the step of the march of each graze."""
         r = len(O)
         tmin = np.broadcast_to(np.asarray(tmin, dtype=np.float64), (r,)).copy()
         tmax = np.broadcast_to(np.asarray(tmax, dtype=np.float64), (r,)).copy()
         solid_face = np.full(r, -1, dtype=np.int64)
         solid_t = np.full(r, np.inf)
-        gr, gf, gt, gc, ge, gtt = [], [], [], [], [], []
+        gr, gf, gt, gc, ge, gtt, gi = [], [], [], [], [], [], []
         active = np.flatnonzero(tmax > tmin)
         tcur = tmin.copy()
         step = Tolerances(self.eps).march_step
@@ -303,6 +329,7 @@ class Tracer:
             gc.append(cls[gz])
             ge.append(elem[gz])
             gtt.append(thit[gz])
+            gi.append(np.full(int(gz.sum()), it, dtype=np.int64))
             cont = ~full
             nxt = active_h[cont]
             tcur[nxt] = thit[cont] + step
@@ -323,7 +350,7 @@ class Tracer:
             cat(ge, np.int8),
             cat(gtt, np.float64),
             unresolved,
-        )
+        ), cat(gi, np.int64)
 
     def _lift(self, O: np.ndarray, D: np.ndarray, face: np.ndarray) -> np.ndarray:
         """Where Embree is asked from, rays leaving their own face's plane start a few float32

@@ -843,23 +843,29 @@ def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Seg
     f = seg.face
     cos = np.abs(U.rowdot(scene.face_normals[f], light.travel(0.5 * (P0 + P1))))
     R = Tolerances(eps).receiver_reach(cos)
-    new_f, new_a, new_b = [], [], []
-    # every segment against every edge of its face
-    rep, c, *dists = _outline_distance(scene, f, *scene.face_xy(f, seg.p0, seg.p1))
-    for dist in dists:
-        near = dist < R[rep]
-        rs, cs = rep[near], c[near]
-        # faces on those welded edges
-        i, g = scene.faces_on_welded_edges(scene.welded_edge[scene.corner_edge[cs]])
-        r2 = rs[i]
-        keep = (g != f[r2]) & ~scene.degenerate_face[g]
-        new_f.append(g[keep])
-        new_a.append(P0[r2[keep]])
-        new_b.append(P1[r2[keep]])
-    nf = np.concatenate(new_f)
+
+    def part(sl):  # every segment against every edge of its face; the segments side by side
+        fs = f[sl]
+        rep, c, *dists = _outline_distance(scene, fs, *scene.face_xy(fs, seg.p0[sl], seg.p1[sl]))
+        out = []
+        for dist in dists:
+            near = dist < R[sl][rep]
+            rs, cs = rep[near], c[near]
+            # faces on those welded edges
+            i, g = scene.faces_on_welded_edges(scene.welded_edge[scene.corner_edge[cs]])
+            r2 = rs[i]
+            keep = (g != fs[r2]) & ~scene.degenerate_face[g]
+            out.append((g[keep], r2[keep] + sl.start))
+        return out
+
+    parts = U.parallel_map(part, U.even_slices(len(f), U.n_threads(), FACE_PART))
+    # the spills of every segment's first end, then of its second, as one part gives them
+    new = [p[end] for end in (0, 1) for p in parts]
+    nf = np.concatenate([g for g, _ in new])
     if nf.size == 0:
         return seg
-    pa, pb = np.concatenate(new_a), np.concatenate(new_b)
+    src = np.concatenate([r for _, r in new])
+    pa, pb = P0[src], P1[src]
     Y0, ok0 = _project_to_face(scene, light, pa, nf)
     Y1, ok1 = _project_to_face(scene, light, pb, nf)
     ok = ok0 & ok1 & (U.norm(Y1 - Y0) > Tolerances(eps).min_segment)

@@ -805,9 +805,10 @@ def test_threads_give_the_same_result(monkeypatch):
 
 
 def test_work_split_in_parts_gives_the_same_result(monkeypatch):
-    """Work split into parts of faces or of events when it is large (joining collinear
-    segments, dropping repeated ones, the faces at graze points) gives bit for bit the result of
-    one part: a small city under a sun and a lamp, with parts of a few items, 3 threads."""
+    """Work split into parts of faces, segments, rays or events when it is large (joining
+    collinear segments, dropping repeated ones, the spill across receivers' edges, the faces at
+    graze points, traced rays) gives bit for bit the result of one part: a small city under a
+    sun and a lamp, with parts of a few items, 3 threads."""
     from robust_skeleton import PointLight, raycast, skeleton
 
     from .scenes import city_block
@@ -820,6 +821,7 @@ def test_work_split_in_parts_gives_the_same_result(monkeypatch):
                 monkeypatch.setenv("EXACT_SHADOWS_THREADS", "3")
                 monkeypatch.setattr(skeleton, "FACE_PART", 20)
                 monkeypatch.setattr(raycast, "FACES_AT_PART", 20)
+                monkeypatch.setattr(raycast, "TRACE_PART", 20)
             res = compute_shadows(Scene.from_polygons(V, F), light)
             out.append((res.vertices, res.face_offsets, res.corner_verts, res.lit, res.source_face))
         monkeypatch.undo()
