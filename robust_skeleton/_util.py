@@ -262,4 +262,22 @@ def _tune_malloc() -> None:
         libc.mallopt(-2, 64 << 20)  # M_TOP_PAD
 
 
+def _no_madvise_hugepage() -> None:
+    """In a plain Python process on Linux (not inside Blender), unless ``NUMPY_MADVISE_HUGEPAGE``
+    is set: numpy's large arrays are not marked for transparent huge pages. With the kernel's
+    THP defrag setting ``madvise`` (this machine's), a page fault in a marked array can stall
+    while the kernel compacts memory for a 2 MB page: the bunny field spent 1.1-1.5 s of kernel
+    time in its setup and intersections so, 0.5-0.7 s without (README: Threads)."""
+    if not sys.platform.startswith("linux") or "bpy" in sys.modules or "NUMPY_MADVISE_HUGEPAGE" in os.environ:
+        return
+    try:
+        from numpy._core import multiarray  # numpy 2 (and 1.26)
+    except ImportError:
+        from numpy.core import multiarray
+    toggle = getattr(multiarray, "_set_madvise_hugepage", None)
+    if toggle is not None:
+        toggle(False)
+
+
 _tune_malloc()
+_no_madvise_hugepage()

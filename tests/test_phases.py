@@ -829,6 +829,30 @@ def test_work_split_in_parts_gives_the_same_result(monkeypatch):
             assert np.array_equal(x, y)
 
 
+def test_importing_the_core_stops_numpys_huge_page_advice():
+    """In a plain Python process on Linux, importing the core turns numpy's madvise of huge
+    pages off (page faults in its arrays stalled on memory compaction), unless
+    NUMPY_MADVISE_HUGEPAGE says otherwise: fresh processes, each way."""
+    import os
+    import subprocess
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("Linux only")
+    code = ("import robust_skeleton\n"
+            "try:\n    from numpy._core import multiarray\n"
+            "except ImportError:\n    from numpy.core import multiarray\n"
+            "print(multiarray._set_madvise_hugepage(True))")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = {k: v for k, v in os.environ.items() if k != "NUMPY_MADVISE_HUGEPAGE"}
+    out = []
+    for extra in ({}, {"NUMPY_MADVISE_HUGEPAGE": "1"}):
+        r = subprocess.run([sys.executable, "-c", code], cwd=root, env={**env, **extra},
+                           capture_output=True, text=True, check=True)
+        out.append(r.stdout.strip())
+    assert out == ["False", "True"]
+
+
 def test_parallel_map_keeps_order_and_stops_on_error(monkeypatch):
     """_util.parallel_map returns the parts' results in order (also for nested calls, which run
     serially) and re-raises a part's error, such as a cancel, with the parts not yet started
