@@ -255,23 +255,26 @@ class PointLight:
         which segments stay segments). A segment is clipped to each face's pyramid it enters."""
         a0 = p0 - self.p
         a1 = p1 - self.p
-        n = len(p0)
         idx, ch, c0, c1, pad = [], [], [], [], []
         r = np.minimum(U.norm(a0), U.norm(a1))
         for k in range(3):
             o1, o2 = (k + 1) % 3, (k + 2) % 3
             for sgn in (1.0, -1.0):
-                lo = np.zeros(n)
-                hi = np.ones(n)
                 # constraints c(t) = c0 + t (c1 - c0) >= 0 (slightly widened for robustness)
-                for cfun in (
+                cfuns = (
                     lambda x: sgn * x[:, k] - x[:, o1],
                     lambda x: sgn * x[:, k] + x[:, o1],
                     lambda x: sgn * x[:, k] - x[:, o2],
                     lambda x: sgn * x[:, k] + x[:, o2],
-                ):
-                    v0 = cfun(a0) + 1e-9 * r
-                    v1 = cfun(a1) + 1e-9 * r
+                )
+                vs = [(cfun(a0) + 1e-9 * r, cfun(a1) + 1e-9 * r) for cfun in cfuns]
+                # a constraint below 0 at both ends leaves no part of the segment in this face's
+                # pyramid: only the others are clipped (the same parameters as clipping them all)
+                cand = np.flatnonzero(~np.any([(v0 < 0) & (v1 < 0) for v0, v1 in vs], axis=0))
+                lo = np.zeros(len(cand))
+                hi = np.ones(len(cand))
+                for v0, v1 in vs:
+                    v0, v1 = v0[cand], v1[cand]
                     dv = v1 - v0
                     with np.errstate(divide="ignore", invalid="ignore"):
                         tc = -v0 / dv
@@ -280,11 +283,12 @@ class PointLight:
                     lo = np.where(up, np.maximum(lo, tc), lo)
                     hi = np.where(dn, np.minimum(hi, tc), hi)
                     hi = np.where((dv == 0) & (v0 < 0), -1.0, hi)
-                sel = np.flatnonzero(hi >= lo)
+                ok = hi >= lo
+                sel, lo, hi = cand[ok], lo[ok], hi[ok]
                 if sel.size == 0:
                     continue
-                q0 = a0[sel] + (a1[sel] - a0[sel]) * lo[sel, None]
-                q1 = a0[sel] + (a1[sel] - a0[sel]) * hi[sel, None]
+                q0 = a0[sel] + (a1[sel] - a0[sel]) * lo[:, None]
+                q1 = a0[sel] + (a1[sel] - a0[sel]) * hi[:, None]
                 w0 = np.maximum(sgn * q0[:, k], 1e-300)
                 w1 = np.maximum(sgn * q1[:, k], 1e-300)
                 good = (sgn * q0[:, k] > 0) & (sgn * q1[:, k] > 0)

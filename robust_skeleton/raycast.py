@@ -39,8 +39,8 @@ class Trace:
         return out
 
 
-FACES_AT_PART = 50_000  # Tracer.faces_at: events per part, at least
-TRACE_PART = 50_000  # Tracer.trace: rays per part, at least
+FACES_AT_PART = 10_000  # Tracer.faces_at: events per part, at least
+TRACE_PART = 10_000  # Tracer.trace: rays per part, at least
 
 
 class _TriangleGrid:

@@ -84,7 +84,7 @@ class Segments:
     p1: np.ndarray
 
 
-FACE_PART = 100_000  # _face_parts: items per part, at least
+FACE_PART = 25_000  # _face_parts: items per part, at least
 
 
 def _face_parts(face: np.ndarray) -> list[np.ndarray]:
@@ -291,7 +291,7 @@ class _ChartGrid:
         n_ch = int(max(c0g[0].max(), c0s[0].max())) + 1
         mark = np.zeros((n_ch, w, w), np.int32)
         mark[c0s[0][es], np.maximum(ixs, 0) // k + 1, np.maximum(iys, 0) // k + 1] = 1
-        sat = mark.cumsum(axis=1).cumsum(axis=2)
+        sat = mark.cumsum(axis=1, dtype=np.int32).cumsum(axis=2, dtype=np.int32)  # at most w^2 < 2^31
         lo = np.maximum(lo, 0) // k + 1
         hi = np.maximum(hi, 0) // k + 1
         c = c0g[0]
