@@ -36,7 +36,7 @@ def sample_points(scene, regions: Regions, verts, arr, ranks=(0, 3), fracs=(0.5,
     area = np.bincount(ridx, weights=U.cross2(xy, G.take_rows(xy, nxt)), minlength=len(n))
     sgn = np.where(area >= 0, 1.0, -1.0)
     if ranks[1] <= 4 and n.all() and np.isfinite(L).all():
-        rank = G.top_ranks_in_rows(L, regions.offsets, ranks[1])  # the lexsort's ranks below
+        rank = G.top_ranks_in_rows(L, regions.offsets, ranks[1], ridx)  # the lexsort's ranks below
     else:
         o = np.lexsort((-L, ridx))
         rank = np.empty(len(o), dtype=np.int64)

@@ -125,15 +125,18 @@ def first_of_equal_rows(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return firsts[order], inv
 
 
-def top_ranks_in_rows(values: np.ndarray, offsets: np.ndarray, k: int) -> np.ndarray:
-    """Each item's rank in its row (CSR ``offsets``, no empty row) by value, largest first, ties
-    by position; items ranked k or later get k. The ranks of ``np.lexsort((-values, row))``, by k
-    passes of a row maximum (for small k: no sort). Values must be finite."""
+def top_ranks_in_rows(values: np.ndarray, offsets: np.ndarray, k: int,
+                      row: np.ndarray | None = None) -> np.ndarray:
+    """Each item's rank in its row (CSR ``offsets``, no empty row; ``row``: each item's row, if
+    the caller has it) by value, largest first, ties by position; items ranked k or later get k.
+    The ranks of ``np.lexsort((-values, row))``, by k passes of a row maximum (for small k: no
+    sort). Values must be finite."""
     v = np.array(values, dtype=np.float64)
     rank = np.full(len(v), k, dtype=np.int64)
     if not len(v):
         return rank
-    row = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
+    if row is None:
+        row = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
     for r in range(k):
         m = np.maximum.reduceat(v, offsets[:-1])
         top = np.flatnonzero((v == m[row]) & (v > -np.inf))

@@ -84,7 +84,7 @@ class Segments:
     p1: np.ndarray
 
 
-FACE_PART = 25_000  # _face_parts: items per part, at least
+FACE_PART = 25_000  # per-face and per-segment work (_face_parts, the spill): items per part, at least
 
 
 def _face_parts(face: np.ndarray) -> list[np.ndarray]:
@@ -219,9 +219,8 @@ def silhouette_edges(scene: Scene, light, eps: float, sides=None) -> tuple[np.nd
     if reps.size:
         # only an edge within a small angle of the light's rays through it can be such an edge
         # (at 1e-3 rad the equations' rank is far from the test's 1e-9): the others keep their
-        # dimension 1 without the SVD
-        # (the sine of that angle: for a lamp, its distance to the edge's line over its distance to
-        # the edge's farther end; the wedge normal's norm is the edge's length times that distance)
+        # dimension 1 without the SVD. The sine of that angle is the wedge normal's norm over the
+        # edge's length, for a lamp also over its distance to the edge's farther end
         a, b = G.take_rows(V, E[reps, 0]), G.take_rows(V, E[reps, 1])
         far = np.maximum(light.distance(a), light.distance(b))
         with np.errstate(divide="ignore", invalid="ignore"):
