@@ -274,29 +274,39 @@ class _ChartGrid:
 
     def _near_boxes(self, light, cg, c0g, c1g, padg, near, eps) -> np.ndarray:
         """Which chart pieces (cg, ...) have a box, grown by their pad, that meets a cell touched
-        by the segments ``near``: a summed-area table of those cells, on a grid k cells coarser
-        (at most about 2048 x 2048 per chart), so that a box costs four look-ups."""
+        by the segments ``near``: a summed-area table of those cells over the charts they touch,
+        on a grid k cells coarser (about 2048 x 2048 cells in all: a lamp's six charts share
+        them), so that a box costs four look-ups. A coarser grid keeps more pieces, never
+        fewer: the candidates, found on the fine grid, are the same."""
         cs, c0s, c1s, pads = light.chart_segments(near[0], near[1], eps)
         if cs.size == 0:
             return np.zeros(len(cg), bool)
         es, ixs, iys = U.segment_cells_2d(
             c0s[1], c1s[1], np.broadcast_to(self.origin, (len(cs), 2)), np.full(len(cs), self.h), pads
         )
-        lo = np.floor((np.minimum(c0g[1], c1g[1]) - padg[:, None] - self.origin) / self.h).astype(np.int64)
-        hi = np.floor((np.maximum(c0g[1], c1g[1]) + padg[:, None] - self.origin) / self.h).astype(np.int64)
-        top = int(max(hi.max(), ixs.max(), iys.max())) + 1
-        k = max(1, -(-top // 2048))
-        w = top // k + 2
+        # the charts that the segments touch, numbered 0.. (-1: the others, where nothing is near)
         n_ch = int(max(c0g[0].max(), c0s[0].max())) + 1
-        mark = np.zeros((n_ch, w, w), np.int32)
-        mark[c0s[0][es], np.maximum(ixs, 0) // k + 1, np.maximum(iys, 0) // k + 1] = 1
+        slot = np.full(n_ch, -1, np.int64)
+        used = np.flatnonzero(np.bincount(c0s[0][es], minlength=n_ch))
+        slot[used] = np.arange(len(used))
+        keep = np.zeros(len(cg), bool)
+        ok = np.flatnonzero(slot[c0g[0]] >= 0)
+        c = slot[c0g[0][ok]]
+        a, b, pad = c0g[1][ok], c1g[1][ok], padg[ok, None]
+        lo = np.floor((np.minimum(a, b) - pad - self.origin) / self.h).astype(np.int64)
+        hi = np.floor((np.maximum(a, b) + pad - self.origin) / self.h).astype(np.int64)
+        top = int(max(hi.max(initial=0), ixs.max(), iys.max())) + 1
+        k = max(1, -(-top // int(2048 / np.sqrt(len(used)))))
+        w = top // k + 2
+        mark = np.zeros((len(used), w, w), np.int32)
+        mark[slot[c0s[0][es]], np.maximum(ixs, 0) // k + 1, np.maximum(iys, 0) // k + 1] = 1
         sat = mark.cumsum(axis=1, dtype=np.int32).cumsum(axis=2, dtype=np.int32)  # at most w^2 < 2^31
         lo = np.maximum(lo, 0) // k + 1
         hi = np.maximum(hi, 0) // k + 1
-        c = c0g[0]
         cnt = sat[c, hi[:, 0], hi[:, 1]] - sat[c, lo[:, 0] - 1, hi[:, 1]] - sat[c, hi[:, 0], lo[:, 1] - 1] \
             + sat[c, lo[:, 0] - 1, lo[:, 1] - 1]
-        return cnt > 0
+        keep[ok] = cnt > 0
+        return keep
 
     def candidates(self, p0, p1):
         """Pairs (segment index, grid edge index) that share a cell."""
