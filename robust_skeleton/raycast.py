@@ -198,6 +198,20 @@ class Tracer:
                 self._grid = _TriangleGrid(self.tri_v, self.tri_ids, self.eps)
             return self._grid
 
+    def prefetch_grid(self) -> None:
+        """Start building :attr:`grid` in a thread of its own, for a phase that leaves a core
+        idle; whoever asks for the grid meanwhile waits for it (the same grid either way)."""
+        if self.empty or self._grid is not None:
+            return
+
+        def build():
+            try:
+                self.grid  # noqa: B018 (built under the lock)
+            except Exception:  # noqa: BLE001 (the first query builds it again, and raises)
+                pass
+
+        threading.Thread(target=build, name="exact-shadows-grid", daemon=True).start()
+
     @property
     def tri_unit(self) -> np.ndarray:
         """The triangles' unit normals (zero for degenerate ones), made on first use."""

@@ -406,6 +406,9 @@ def build_skeleton(
     with timer("silhouettes"):
         sil, occ = silhouette_edges(scene, light, eps, sides)
     with timer("nodes"):
+        # the arcs' receivers that graze need the triangle grid: built while the nodes, which
+        # leave a core idle part of the time, are found
+        tracer.prefetch_grid()
         nodes, (ce, ct, c_other), n_cand, n_pairs = _nodes(scene, light, eps, iel, sil)
     node_edge, node_t, node_point, node_kind, node_other, node_ngen = nodes
     with timer("arcs"):

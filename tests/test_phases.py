@@ -385,6 +385,41 @@ def test_blocker_fan_grid_finds_every_nearby_triangle():
     assert got == sorted(zip(qq.tolist(), tt.tolist(), strict=True))
 
 
+def test_a_prefetched_triangle_grid_is_the_grid_built_on_first_use(monkeypatch):
+    """Tracer.prefetch_grid builds the blocker fan's grid in a thread of its own; a query made
+    meanwhile waits for it and gets that grid, equal to one built on first use, and built once
+    (a second prefetch, or one after the grid exists, starts nothing)."""
+    import threading
+
+    from robust_skeleton.raycast import _TriangleGrid
+
+    rng = np.random.default_rng(3)
+    V = rng.uniform(-1, 1, (3000, 3))
+    sc = Scene(V, np.arange(0, 3001, 3), np.arange(3000))
+    eps = 1e-4
+    tracer = Tracer(sc, eps)
+    built = []
+    orig = _TriangleGrid.__init__
+
+    def counting_init(self, *a):
+        built.append(threading.current_thread().name)
+        orig(self, *a)
+
+    monkeypatch.setattr(_TriangleGrid, "__init__", counting_init)
+    tracer.prefetch_grid()
+    tracer.prefetch_grid()
+    g = tracer.grid
+    tracer.prefetch_grid()
+    assert tracer.grid is g
+    monkeypatch.undo()
+    assert len(built) == 1
+    ref = _TriangleGrid(tracer.tri_v, tracer.tri_ids, eps)
+    assert len(g.levels) == len(ref.levels)
+    for a, b in zip(g.levels, ref.levels, strict=True):
+        for x, y in zip(a, b, strict=True):
+            assert np.array_equal(x, y)
+
+
 def test_a_free_ray_near_its_regions_outline_is_probed():
     """A first-pass ray that Embree sees hit nothing but that passes within eps of a plate's edge
     (from a sliver under that edge) is not clear: its start lies within eps of its region's
