@@ -630,6 +630,20 @@ def test_unique_rows_is_numpy_unique():
         assert np.array_equal(u, u2) and np.array_equal(inv, inv2.reshape(-1))
 
 
+def test_unique_pairs_are_numpy_uniques_rows():
+    """grouping.unique_pairs (a stable sort of packed keys) gives np.unique's rows, for pairs
+    in random order, in order of i with repeats (as the grids' candidates come), and one pair."""
+    from robust_skeleton import grouping as G
+
+    rng = np.random.default_rng(11)
+    cases = [rng.integers(0, 50, (2, 4000)), rng.integers(0, 5000, (2, 4000)),
+             np.sort(rng.integers(0, 300, (2, 5000)), axis=1), np.array([[7], [3]])]
+    for i, j in cases:
+        a, b = G.unique_pairs(i, j)
+        ref = np.unique(np.c_[i, j], axis=0)
+        assert a.dtype == np.int64 and np.array_equal(np.c_[a, b], ref)
+
+
 def test_top_ranks_in_rows_are_the_lexsorts_ranks():
     """grouping.top_ranks_in_rows (sample_points' longest edges) gives the ranks of
     np.lexsort((-values, row)) below k, k for the rest: ties (equal lengths of a box's edges) by
