@@ -69,8 +69,8 @@ fuzz: $(VENV_$(COLUMN))/.installed
 demo: $(VENV_$(COLUMN))/.installed
 	$(VPY) scripts/demo.py --out out
 
-## bench: benchmark table (needs ../shared/meshes for the bunny field); make bench PROFILE=1 adds
-## each row's top functions under cProfile; BENCH="city room:point" picks rows
+## bench: benchmark table (needs ../shared/meshes for the bunny field); make bench PROFILE=1 runs each
+## row on one thread under cProfile and adds its top functions; BENCH="city room:point" picks rows
 bench: $(VENV_$(COLUMN))/.installed
 	$(VPY) bench/bench.py $(if $(PROFILE),--profile) $(BENCH)
 

@@ -6,7 +6,8 @@ Prints faces, silhouette edges, nodes, arcs, output faces, seconds per phase, to
 and the floor: Embree building its BVH and casting one shadow ray per input face; then a table of
 what came out (faces, lit faces and area, a hash of the result arrays, and one of the polygons
 that no renumbering of vertices changes) to compare code versions.
-With --profile, each row also runs under cProfile and its top functions (own time) are printed.
+With --profile, each row runs on one thread under cProfile (which sees its own thread only) and
+its top functions (own time) are printed; that row's seconds are then one thread's.
 Light "study": a 17-step sun study (21 March 2027, 8:00 to 16:00 every 30 min, London) and, in
 the same process, one single-sun run of its noon sun on a fresh Scene: the study's cost in
 single runs.
@@ -169,9 +170,12 @@ def main(argv):
     ]
     rows = []
     for name, light in jobs:
+        # cProfile sees the thread it runs in only: a profiled row runs on one thread, so that
+        # the work of every phase is in its table (and the row's seconds are one thread's)
+        env = dict(os.environ, EXACT_SHADOWS_THREADS="1") if profile else None
         out = subprocess.run(
             [sys.executable, __file__, "--one", name, light] + (["--profile"] if profile else []),
-            capture_output=True, text=True,
+            capture_output=True, text=True, env=env,
         )
         if out.returncode != 0:
             print(f"{name}: failed\n{out.stderr[-2000:]}", file=sys.stderr)
@@ -213,7 +217,8 @@ def main(argv):
                   f"{r['total'] / r['single']:.1f}x | {r['digest']} | {r['polygons']} |")
     for r in rows:
         if r.get("profile"):
-            print(f"\n{r['scene']}/{r['light']}: top functions by own time (cProfile, which slows the run)")
+            print(f"\n{r['scene']}/{r['light']}: top functions by own time (cProfile on one thread, "
+                  "EXACT_SHADOWS_THREADS=1, which slows the run)")
             print("| function | calls | own s | cumulative s |\n|---|---|---|---|")
             for fn, nc, tt, ct in r["profile"]:
                 print(f"| `{fn}` | {nc} | {tt:.2f} | {ct:.2f} |")

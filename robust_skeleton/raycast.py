@@ -200,8 +200,9 @@ class Tracer:
 
     def prefetch_grid(self) -> None:
         """Start building :attr:`grid` in a thread of its own, for a phase that leaves a core
-        idle; whoever asks for the grid meanwhile waits for it (the same grid either way)."""
-        if self.empty or self._grid is not None:
+        idle; whoever asks for the grid meanwhile waits for it (the same grid either way). Not
+        with one thread (``EXACT_SHADOWS_THREADS=1``): the first query builds it."""
+        if self.empty or self._grid is not None or U.n_threads() <= 1:
             return
 
         def build():
