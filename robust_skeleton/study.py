@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import grouping as G
 from .assemble import assemble, boundary_edges
 from .lights import Sun
 from .pipeline import _check_eps, _non_planar, _pieces, _Timer, _to_user
@@ -172,9 +173,9 @@ def sun_study(scene: Scene, suns: list, hours, eps: float | None = None,
         with timer("output"):
             res = assemble(p.scene, None, p.regions, p.lit, p.verts, None, eps)
             inner_face = res.source_face
-            facing_up = np.stack([lt.plane_side(p.scene.face_normals[inner_face],
-                                                p.scene.face_centroid[inner_face]) < 0
-                                  for lt in lights], axis=1)
+            n = G.take_rows(p.scene.face_normals, inner_face)  # gathered once for every light
+            q = G.take_rows(p.scene.face_centroid, inner_face)
+            facing_up = np.stack([lt.plane_side(n, q) < 0 for lt in lights], axis=1)
             _to_user(res, p.back_map)
         lit = np.zeros((res.n_faces, nT), bool)
         facing = np.zeros((res.n_faces, nT), bool)
