@@ -292,10 +292,7 @@ def unique_pairs(i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     # np.unique's values; a stable sort (timsort) takes the runs of pairs that come in order
     # of i (most callers' do) at about twice the speed of np.unique's quicksort
     key = np.sort(i.astype(np.int64) * m + j, kind="stable")  # m * m fits in int64 up to 3e9 items
-    keep = np.empty(len(key), bool)
-    keep[0] = True
-    np.not_equal(key[1:], key[:-1], out=keep[1:])
-    return np.divmod(key[keep], m)
+    return np.divmod(key[group_starts(key)], m)
 
 
 def components(n: int, a: np.ndarray, b: np.ndarray, max_rounds: int = 200) -> np.ndarray:
