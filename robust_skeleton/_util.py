@@ -6,6 +6,7 @@ import itertools
 import os
 import sys
 import threading
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -218,6 +219,49 @@ def parallel_imap(fn, parts):
     finally:
         for f in window:  # an error or a cancel: the parts not yet started do not start
             f.cancel()
+
+
+def parts_beside(fn, parts) -> Callable[[], list]:
+    """Start ``[fn(p) for p in parts]`` in a thread of its own, the parts one after another, for
+    work that can go on while the caller does something else (its serial steps leave a core
+    idle). Returns a function that, called later, takes the parts not yet started itself, waits
+    for the thread and returns the results in order (re-raising a part's error). With one
+    thread, or from a part of :func:`parallel_map`, the parts run when that function is called.
+    Each part must be independent: the results are the same either way."""
+    parts = list(parts)
+    if n_threads() <= 1 or getattr(_in_pool, "on", False) or len(parts) == 0:
+        return lambda: [fn(p) for p in parts]
+    results = [None] * len(parts)
+    errors = []
+    lock = threading.Lock()
+    order = iter(range(len(parts)))
+
+    def take():
+        while not errors:
+            with lock:
+                i = next(order, None)
+            if i is None:
+                return
+            try:
+                results[i] = fn(parts[i])
+            except BaseException as e:  # noqa: BLE001 (handed to the caller by finish)
+                errors.append(e)
+
+    def run():
+        _in_pool.on = True  # its parts' own parts run inline: the pool stays the caller's
+        take()
+
+    t = threading.Thread(target=run, name="exact-shadows-beside", daemon=True)
+    t.start()
+
+    def finish():
+        take()
+        t.join()
+        if errors:
+            raise errors[0]
+        return results
+
+    return finish
 
 
 def even_slices(n: int, k: int, min_size: int) -> list[slice]:

@@ -299,16 +299,27 @@ def classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr,
     edge), and two clear rays that agree decide it. A decided region that a decided neighbour
     contradicts is not decided (a boundary missing between them, or a ray Embree let through a
     crack). Grazing rays, such contradictions and all other regions go to the full vote of
-    :func:`classify_regions`, so that no graze, and no single ray, decides a region on its own."""
+    :func:`classify_regions`, so that no graze, and no single ray, decides a region on its own.
+    Regions seen edge-on go to the full vote whatever their neighbours say: their vote starts
+    first, beside the rest (``neighbours`` may be a function that makes the pairs meanwhile)."""
     n_reg = len(regions.face)
     lit = np.zeros(n_reg, bool)
     todo = np.ones(n_reg, bool)
     n_fast = n_cell = 0
+    edge_on = np.zeros(0, np.int64)
     if neighbours is not None and n_reg:
         f = regions.face
-        a, b = neighbours
         cand = ~light.edge_on(scene.face_normals[f], scene.face_centroid[f], scene.face_diameter[f], eps,
                               wide=True)
+        # they take no clear ray and join no cell (below)
+        edge_on = np.flatnonzero(~cand)
+        todo[edge_on] = False
+        w = np.diff(regions.offsets)[edge_on]
+        parts = list(G.weight_chunks(w, min(200_000, max(8_000, -(-int(w.sum()) // 8)))))
+        early = U.parts_beside(
+            lambda sl: classify_regions(scene, light, eps, tracer, _subset(regions, edge_on[sl]), verts, arr),
+            parts)
+        a, b = neighbours() if callable(neighbours) else neighbours
         # cells: a few rays decide a whole cell of pieces; the others cast their own
         flood = _cell_states(scene, light, eps, tracer, regions, verts, arr, a, b, cand)
         first = np.where(flood >= 0, flood, -1)
@@ -339,6 +350,9 @@ def classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr,
         lambda sl: classify_regions(scene, light, eps, tracer, _subset(regions, sub[sl]), verts, arr), chunks)
     for sl, v in zip(chunks, votes, strict=True):
         lit[sub[sl]] = v
+    if edge_on.size:
+        for sl, v in zip(parts, early(), strict=True):
+            lit[edge_on[sl]] = v
     return lit, n_fast, n_cell
 
 

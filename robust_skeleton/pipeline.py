@@ -191,8 +191,10 @@ def _pieces(scene: Scene, lights: list, eps: float, timer, validate_nodes: bool 
             areas = region_areas(scene, regions, verts, arr)
             shared = _shared_edges(scene, regions, verts, arr, areas)
         if len(lights) == 1:
-            nbrs = region_neighbours(scene, eps, sides_l[0], segs_l[0], regions, verts)
-            lit[:, 0], n_fast, n_cell = classify(scene, lights[0], eps, tracer, regions, verts, arr, nbrs)
+            # the pairs are made while the regions seen edge-on are voted on beside them
+            lit[:, 0], n_fast, n_cell = classify(
+                scene, lights[0], eps, tracer, regions, verts, arr,
+                lambda: region_neighbours(scene, eps, sides_l[0], segs_l[0], regions, verts))
         else:
             def step(k):  # each step's flags are its own: the steps run side by side
                 timer.report("classify", k, len(lights))

@@ -931,6 +931,78 @@ def test_parallel_map_keeps_order_and_stops_on_error(monkeypatch):
     assert len(started) < 40
 
 
+def test_parts_beside_run_on_their_thread_and_the_callers(monkeypatch):
+    """_util.parts_beside: the results in order, the parts shared between its thread and the
+    caller that asks for them (each part once), a part's error re-raised, and with one thread
+    every part run by the caller when it asks."""
+    import threading
+    import time
+
+    from robust_skeleton import _util as U
+
+    monkeypatch.setenv("EXACT_SHADOWS_THREADS", "2")
+    ran = []
+    begun = threading.Event()
+
+    def part(i):
+        ran.append((i, threading.current_thread().name))
+        if threading.current_thread().name == "exact-shadows-beside":
+            begun.set()
+        time.sleep(0.02)
+        return i * i
+
+    finish = U.parts_beside(part, range(12))
+    assert begun.wait(10)  # the caller's own work meanwhile
+    assert finish() == [i * i for i in range(12)]
+    assert sorted(i for i, _ in ran) == list(range(12))
+    names = {n for _, n in ran}
+    assert "exact-shadows-beside" in names and threading.current_thread().name in names
+
+    def bad(i):
+        if i == 3:
+            raise ValueError("part 3")
+        return i
+
+    with pytest.raises(ValueError, match="part 3"):
+        U.parts_beside(bad, range(8))()
+    monkeypatch.setenv("EXACT_SHADOWS_THREADS", "1")
+    ran.clear()
+    finish = U.parts_beside(part, range(3))
+    assert ran == []  # nothing runs before it is asked for
+    assert finish() == [0, 1, 4]
+    assert {n for _, n in ran} == {threading.current_thread().name}
+
+
+def test_the_edge_on_regions_vote_beside_the_rest_with_the_same_flags(monkeypatch):
+    """classify's full vote of the regions seen edge-on runs beside the neighbour pairs and the
+    clear rays: a block of houses under a sun running along x (every wall facing y seen
+    edge-on) gives bit for bit the result of one thread, and the vote did run beside."""
+    import threading
+
+    from robust_skeleton import classify as C
+
+    from .scenes import city_block
+
+    V, F = city_block(4, 4)
+    light = Sun((1.0, 0.0, -0.8))
+    seen = []
+    orig = C.classify_regions
+
+    def spy(*a, **k):
+        seen.append(threading.current_thread().name)
+        return orig(*a, **k)
+
+    monkeypatch.setattr(C, "classify_regions", spy)
+    out = []
+    for k in ("1", "2"):
+        monkeypatch.setenv("EXACT_SHADOWS_THREADS", k)
+        res = compute_shadows(Scene.from_polygons(V, F), light)
+        out.append((res.vertices, res.face_offsets, res.corner_verts, res.lit, res.source_face))
+    for x, y in zip(*out, strict=True):
+        assert np.array_equal(x, y)
+    assert "exact-shadows-beside" in seen
+
+
 @pytest.mark.parametrize("steps", [0, 1, 5])
 def test_boundary_edges_are_the_edges_whose_faces_differ(steps):
     """boundary_edges against a dictionary of every edge's faces: an edge is a boundary where
