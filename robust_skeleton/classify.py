@@ -315,6 +315,8 @@ def classify(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr,
         edge_on = np.flatnonzero(~cand)
         todo[edge_on] = False
         w = np.diff(regions.offsets)[edge_on]
+        # about 8 parts, not one per thread (U.thread_chunks): the caller takes those not yet
+        # started when its own work is done, so the two threads end close together
         parts = list(G.weight_chunks(w, min(200_000, max(8_000, -(-int(w.sum()) // 8)))))
         early = U.parts_beside(
             lambda sl: classify_regions(scene, light, eps, tracer, _subset(regions, edge_on[sl]), verts, arr),
