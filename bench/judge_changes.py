@@ -109,6 +109,8 @@ def main(old: str, new: str, scene: str, light: str, n_per_face: int = 6) -> Non
     changed = np.flatnonzero((c0 != c1) | (np.abs(l1 - l0) > 1e-9))
     print(f"{scene} {light}: {len(changed)} source faces changed; pieces {c0[changed].sum()} -> "
           f"{c1[changed].sum()}; lit area {l0.sum():.6f} -> {l1.sum():.6f}", flush=True)
+    if not len(changed):
+        return
     nin = np.diff(off)
     for tag in ("old", "new"):
         r = R[tag]

@@ -10,6 +10,7 @@ import numpy as np
 from . import _util as U
 from . import grouping as G
 from .scene import Scene
+from .tolerances import Tolerances
 
 
 @dataclass
@@ -157,7 +158,68 @@ def compute_ielements(scene: Scene, eps: float, tri_ids: np.ndarray) -> IElement
     if not parts:
         z = np.zeros(0, np.int64)
         return IElements(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 2), np.int64), z, np.zeros(0), z)
-    return IElements(*(np.concatenate(c) for c in zip(*parts, strict=True)))
+    p0, p1, ef, *iv = (np.concatenate(c) for c in zip(*parts, strict=True))
+    return IElements(*_join_pieces(p0, p1, ef, scene.n_faces, eps), *iv)
+
+
+def _join_pieces(p0: np.ndarray, p1: np.ndarray, ef: np.ndarray, n_faces: int, eps: float):
+    """The i-edges of a face pair from its triangle pairs' pieces: the pieces on one line (the
+    pair's longest piece's, to ``Tolerances.collinear``) that touch or overlap are joined into
+    one, from the lowest end to the highest along it; then what is no longer than eps goes. A
+    crossing through sliver triangles (the fan of a re-split n-gon) comes in pieces shorter than
+    eps: dropped one by one, they would leave its end more than eps short of the face's edge,
+    and the cut would close no piece. Off-line pieces (contacts of nearly coplanar faces) are
+    kept as they are when longer than eps. Returns (p0, p1, face pairs, lower face first)."""
+    ef = np.sort(ef, axis=1)
+    d = p1 - p0
+    L = U.norm(d)
+    if len(L) == 0:
+        return p0, p1, ef
+    tol = Tolerances(eps).collinear
+    key = G.pack_keys(ef[:, 0], ef[:, 1], bounds=(n_faces, n_faces))
+    o = np.lexsort((-L, key))  # by face pair, its longest piece first
+    first = G.group_starts(key[o])
+    gid = np.empty(len(o), np.int64)
+    gid[o] = np.cumsum(first) - 1
+    lead = o[first][gid]  # each piece's pair's longest piece
+    u = d[lead] / np.maximum(L[lead], 1e-300)[:, None]
+    a0, a1 = p0 - p0[lead], p1 - p0[lead]
+    s0, s1 = U.rowdot(a0, u), U.rowdot(a1, u)
+    on = ((U.norm(a0 - s0[:, None] * u) <= tol) & (U.norm(a1 - s1[:, None] * u) <= tol)
+          & (L[lead] > tol))
+    off = np.flatnonzero(~on & (L > eps))
+    ln = np.flatnonzero(on)
+    if ln.size == 0:
+        return p0[off], p1[off], ef[off]
+    lo, hi = np.minimum(s0[ln], s1[ln]), np.maximum(s0[ln], s1[ln])
+    p_lo = np.where((s0[ln] <= s1[ln])[:, None], p0[ln], p1[ln])
+    p_hi = np.where((s0[ln] <= s1[ln])[:, None], p1[ln], p0[ln])
+    g = gid[ln]
+    by_lo = np.lexsort((lo, g))
+    by_hi = np.lexsort((hi, g))
+    pos = np.empty(len(ln), np.int64)
+    pos[by_hi] = np.arange(len(ln))  # the rank of (pair, hi): increasing pair by pair
+    reach = np.maximum.accumulate(pos[by_lo])  # the farthest end so far, within the pair
+    g_lo = g[by_lo]
+    new = np.r_[True, (g_lo[1:] != g_lo[:-1]) | (lo[by_lo][1:] > hi[by_hi[reach[:-1]]] + tol)]
+    run = np.cumsum(new) - 1
+    starts = np.flatnonzero(new)
+    ends = np.r_[starts[1:], len(ln)] - 1
+    r0 = by_lo[starts]  # each run's lowest piece and the piece reaching farthest
+    r1 = by_hi[reach[ends]]
+    single = np.bincount(run, minlength=len(starts)) == 1
+    q0 = np.where(single[:, None], p0[ln[r0]], p_lo[r0])  # a piece alone keeps its direction
+    q1 = np.where(single[:, None], p1[ln[r0]], p_hi[r1])
+    # each run in the place of its first piece in the input
+    first_in = np.full(len(starts), len(L))
+    np.minimum.at(first_in, run, ln[by_lo])
+    keep = U.norm(q1 - q0) > eps
+    at = np.r_[off, first_in[keep]]
+    order = np.argsort(at, kind="stable")
+    P0 = np.concatenate([p0[off], q0[keep]])[order]
+    P1 = np.concatenate([p1[off], q1[keep]])[order]
+    EF = np.concatenate([ef[off], ef[ln[r0[keep]]]])[order]
+    return P0, P1, EF
 
 
 def _pair_elements(scene: Scene, eps: float, tn: np.ndarray, off: np.ndarray, w: np.ndarray,
@@ -243,7 +305,6 @@ def _pair_elements(scene: Scene, eps: float, tn: np.ndarray, off: np.ndarray, w:
     r = np.arange(len(idx))
     p0 = allp[r, i_lo]
     p1 = allp[r, i_hi]
-    seg_ok = U.norm(p1 - p0) > eps
     ef = np.stack([tface[a[idx]], tface[b[idx]]], axis=1)
     # i-vertices: edge crossings of one triangle that lie inside the other (within the overlap)
     vE, vT, vF = [], [], []
@@ -266,4 +327,5 @@ def _pair_elements(scene: Scene, eps: float, tn: np.ndarray, off: np.ndarray, w:
         vE.append(eid)
         vT.append(t_edge)
         vF.append(tface[other[rr]])
-    return p0[seg_ok], p1[seg_ok], ef[seg_ok], np.concatenate(vE), np.concatenate(vT), np.concatenate(vF)
+    # every piece, however short: :func:`_join_pieces` joins those of one crossing first
+    return p0, p1, ef, np.concatenate(vE), np.concatenate(vT), np.concatenate(vF)

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from robust_skeleton import Scene, Sun, compute_shadows
 from robust_skeleton.classify import shadow_rays
@@ -1255,3 +1257,68 @@ def test_a_split_built_in_bins_is_one_build(monkeypatch):
     n, bad, _ = check_shadows(sc.vertices, sc.face_offsets, sc.corner_verts, res, ("sun", sun.d),
                               n_per_face=4, per_area=10)
     assert n > 200 and bad == 0, (n, bad)
+
+
+def test_a_crossing_through_sliver_triangles_is_cut_from_edge_to_edge():
+    """Two walls cross along x = 1, y = 2 from z = 0 to 1; the first is an 8-gon whose fan has
+    sliver triangles at its foot (its lower corners re-split 1e-4 up), so that the crossing runs
+    through pieces shorter than eps there. The i-edges of the pair still cover the whole crossing
+    (dropped one by one, the short pieces left the cut 1.3 eps short of the bottom edge, and it
+    closed no piece: tests/data/fuzz_scene_20261950a.txt)."""
+    from robust_skeleton.intersections import compute_ielements
+    from robust_skeleton.pipeline import default_eps
+
+    def walls(h):
+        V = np.array([[1.5, 2, 0], [1, 2, 0], [0.5, 2, 0], [0.5, 2, h], [0.5, 2, 2 * h], [0.5, 2, 2],
+                      [1.5, 2, 2], [1.5, 2, 2 * h], [1, 0, 0], [1, 3, 0], [1, 3, 1], [1, 0, 1]], float)
+        return Scene.from_polygons(V, [[0, 1, 2, 3, 4, 5, 6, 7], [8, 1, 9, 10, 11]])
+
+    eps = default_eps(walls(0.0))
+    sc = walls(1.6 * eps)  # pieces of 0.8 eps at x = 1 (two slivers), the foot's gap 1.6 eps
+    assert default_eps(sc) == eps
+    iel = compute_ielements(sc, eps, Tracer(sc, eps).tri_ids)
+    assert len(iel.edge_p0) >= 1 and np.all(np.sort(iel.edge_faces, axis=1) == [0, 1])
+    P = np.concatenate([iel.edge_p0, iel.edge_p1])
+    assert np.abs(P[:, :2] - [1.0, 2.0]).max() < 1e-9  # on the crossing line
+    # the union of the pieces along z is [0, 1]
+    z = np.sort(np.stack([iel.edge_p0[:, 2], iel.edge_p1[:, 2]], axis=1), axis=1)
+    z = z[np.argsort(z[:, 0])]
+    assert abs(z[0, 0]) < 1e-9 and abs(np.max(z[:, 1]) - 1.0) < 1e-9
+    assert np.all(z[1:, 0] <= np.maximum.accumulate(z[:, 1])[:-1] + 1e-9)  # no gap
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.data())
+def test_joined_pieces_are_the_union_of_each_pairs_collinear_pieces(data):
+    """Pieces cut at random from a few disjoint intervals on one line per face pair (many of them
+    shorter than eps), shuffled and turned at random: the joined i-edges are those intervals,
+    each once, and exactly those longer than eps."""
+    from robust_skeleton.intersections import _join_pieces
+
+    eps = 1e-3
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+    p0, p1, ef, want = [], [], [], []
+    for pair in range(data.draw(st.integers(1, 4))):
+        o, u = rng.normal(size=3), rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        ends = np.sort(rng.uniform(-1, 1, size=2 * data.draw(st.integers(1, 3))))
+        short = rng.random(len(ends) // 2) < 0.3  # some intervals about eps long
+        ends[1::2] = np.where(short, np.minimum(ends[1::2], ends[::2] + rng.uniform(0, 2 * eps)), ends[1::2])
+        faces = [2 * pair + 1, 2 * pair + 10]
+        for a, b in zip(ends[::2], ends[1::2], strict=True):
+            if b - a > eps:
+                want.append((faces[0], faces[1], o + a * u, o + b * u))
+            cuts = np.r_[a, np.sort(rng.uniform(a, b, size=rng.integers(0, 6))), b]
+            for s, t in zip(cuts[:-1], cuts[1:], strict=True):
+                q = [o + s * u, o + t * u][::rng.choice([-1, 1])]
+                p0.append(q[0])
+                p1.append(q[1])
+                ef.append(faces[::rng.choice([-1, 1])])
+    perm = rng.permutation(len(p0))
+    P0, P1, EF = _join_pieces(np.array(p0)[perm], np.array(p1)[perm], np.array(ef)[perm], 50, eps)
+    assert len(P0) == len(want)
+    for f0, f1, a, b in want:
+        same = (EF[:, 0] == f0) & (EF[:, 1] == f1) & (
+            (np.linalg.norm(P0 - a, axis=1) + np.linalg.norm(P1 - b, axis=1) < 1e-9)
+            | (np.linalg.norm(P0 - b, axis=1) + np.linalg.norm(P1 - a, axis=1) < 1e-9))
+        assert same.sum() == 1, (f0, f1, a, b)
