@@ -162,13 +162,22 @@ def _house(b: Builder, draw):
 
 
 def _ngon(b: Builder, draw):
-    """A concave L- or U-shaped n-gon, flat on the ground, raised, or extruded as a prism."""
+    """A concave n-gon, flat on the ground, raised, or extruded as a prism: an L, a U, a keyhole
+    (a square with a square hole joined to its outline by a bridge of zero width, as CAD exports
+    holes) or a square with a slit from its edge to its centre (zero or 1e-5 wide at its mouth)."""
     x0, y0 = draw(half(-4, 0)), draw(half(-4, 0))
     s = draw(half(1, 2))
-    if draw(st.booleans()):  # L
+    shape = draw(st.sampled_from(["L", "U", "keyhole", "slit"]))
+    if shape == "L":
         pts = [(0, 0), (2, 0), (2, 1), (1, 1), (1, 2), (0, 2)]
-    else:  # U, with collinear runs along its base
+    elif shape == "U":  # with collinear runs along its base
         pts = [(0, 0), (1, 0), (2, 0), (3, 0), (3, 2), (2, 2), (2, 1), (1, 1), (1, 2), (0, 2)]
+    elif shape == "keyhole":  # the hole clockwise, the bridge's two sides on the same points
+        pts = [(0, 0), (3, 0), (3, 3), (0, 3), (0, 1.5), (1, 1.5), (1, 2), (2, 2), (2, 1), (1, 1),
+               (1, 1.5), (0, 1.5)]
+    else:
+        w = draw(st.sampled_from([0.0, 1e-5]))
+        pts = [(0, 0), (3, 0), (3, 3), (0, 3), (0, 1.5 + w), (1.5, 1.5), (0, 1.5)]
     xy = [(x0 + s * px, y0 + s * py) for px, py in pts]
     z = draw(st.sampled_from([0.0, 0.5, 1.0]))
     n = len(xy)

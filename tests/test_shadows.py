@@ -586,3 +586,29 @@ def test_shadow_end_near_a_grazed_wall_edge_closes():
                                   n_per_face=10, per_area=20)
     assert n > 4000 and bad == 0, (n, bad, sorted(set(res.source_face[where].tolist())))
     assert not check_partition(sc, res)
+
+
+@pytest.mark.parametrize("gap", [0.0, 0.3, 3.0])
+def test_pinched_faces_go_in_as_their_triangles(gap):
+    """A ground face whose outline comes back within eps of itself: a keyhole (a hole joined to
+    the outline by a bridge of zero width, its two sides on the same points) and a slit from the
+    edge to the centre 0.3 eps wide (3 eps: no pinch); a plate over it and a post on it cast
+    shadows across the bridge or the slit. The split works at eps resolution, where such an
+    outline touches itself: the face goes in as its triangles, exactly shadowed."""
+    from robust_skeleton.pipeline import default_eps
+
+    def scene(w):
+        b = Builder()
+        if gap == 0.0:  # the keyhole: outline, bridge in at y = 2, the hole (clockwise), out
+            ring = [[0, 0], [4, 0], [4, 4], [0, 4], [0, 2], [1, 2], [1, 3], [3, 3], [3, 1], [1, 1],
+                    [1, 2 - w], [0, 2 - w]]
+        else:  # the slit: from the left edge at y = 2 to the centre, w wide at its mouth
+            ring = [[0, 0], [4, 0], [4, 4], [0, 4], [0, 2 + w], [2, 2], [0, 2]]
+        b.add([[x, y, 0.0] for x, y in ring], [list(range(len(ring)))])
+        b.quad([0.5, 1.0, 1.0], [2.5, 1.0, 1.0], [2.5, 2.5, 1.0], [0.5, 2.5, 1.0])
+        b.box((0.2, 2.6, 0.0), (0.4, 2.8, 0.7))
+        return b
+
+    eps = default_eps(Scene.from_polygons(*scene(0.0).arrays()))
+    sc, res = run(scene(gap * eps), (0.35, -0.45, -1.0), n_per_face=12)
+    assert res.stats["non_planar_faces"] == (1 if gap < 1 else 0)  # the pinched face's triangles
