@@ -51,6 +51,32 @@ def group_starts(sorted_keys: np.ndarray) -> np.ndarray:
     return np.r_[True, k[1:] != k[:-1]] if len(k) else np.zeros(0, bool)
 
 
+def interval_runs(group: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                  tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Intervals [lo, hi] (lo <= hi) of each group joined into runs where they overlap or leave
+    gaps no wider than tol: each interval's run, and per run (numbered by group, then along it)
+    the interval whose lo starts it and the one that reaches its highest hi."""
+    n = len(group)
+    if n == 0:
+        z = np.zeros(0, np.int64)
+        return z, z, z
+    o = np.lexsort((lo, group))
+    g, a = group[o], lo[o]
+    # the highest hi so far within the group: a cumulative max of keys that the group's place
+    # in the order dominates (dense group number x n + the rank of hi)
+    rank = np.empty(n, np.int64)
+    by_hi = np.argsort(hi[o], kind="stable")
+    rank[by_hi] = np.arange(n)
+    gnew = np.r_[False, g[1:] != g[:-1]]
+    reach = np.maximum.accumulate(np.cumsum(gnew).astype(np.int64) * n + rank) % n
+    new = np.r_[True, gnew[1:] | (a[1:] > hi[o][by_hi[reach[:-1]]] + tol)]
+    run = np.empty(n, np.int64)
+    run[o] = np.cumsum(new) - 1
+    starts = np.flatnonzero(new)
+    ends = np.r_[starts[1:], n] - 1
+    return run, o[starts], o[by_hi[reach[ends]]]
+
+
 def unique_rows(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The distinct rows of a 2-D array in lexicographic order and each row's index among them:
     ``np.unique(X, axis=0, return_inverse=True)``, by a lexsort of the columns (several times

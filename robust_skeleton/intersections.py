@@ -194,25 +194,13 @@ def _join_pieces(p0: np.ndarray, p1: np.ndarray, ef: np.ndarray, n_faces: int, e
     lo, hi = np.minimum(s0[ln], s1[ln]), np.maximum(s0[ln], s1[ln])
     p_lo = np.where((s0[ln] <= s1[ln])[:, None], p0[ln], p1[ln])
     p_hi = np.where((s0[ln] <= s1[ln])[:, None], p1[ln], p0[ln])
-    g = gid[ln]
-    by_lo = np.lexsort((lo, g))
-    by_hi = np.lexsort((hi, g))
-    pos = np.empty(len(ln), np.int64)
-    pos[by_hi] = np.arange(len(ln))  # the rank of (pair, hi): increasing pair by pair
-    reach = np.maximum.accumulate(pos[by_lo])  # the farthest end so far, within the pair
-    g_lo = g[by_lo]
-    new = np.r_[True, (g_lo[1:] != g_lo[:-1]) | (lo[by_lo][1:] > hi[by_hi[reach[:-1]]] + tol)]
-    run = np.cumsum(new) - 1
-    starts = np.flatnonzero(new)
-    ends = np.r_[starts[1:], len(ln)] - 1
-    r0 = by_lo[starts]  # each run's lowest piece and the piece reaching farthest
-    r1 = by_hi[reach[ends]]
-    single = np.bincount(run, minlength=len(starts)) == 1
+    run, r0, r1 = G.interval_runs(gid[ln], lo, hi, tol)
+    single = np.bincount(run, minlength=len(r0)) == 1
     q0 = np.where(single[:, None], p0[ln[r0]], p_lo[r0])  # a piece alone keeps its direction
     q1 = np.where(single[:, None], p1[ln[r0]], p_hi[r1])
     # each run in the place of its first piece in the input
-    first_in = np.full(len(starts), len(L))
-    np.minimum.at(first_in, run, ln[by_lo])
+    first_in = np.full(len(r0), len(L))
+    np.minimum.at(first_in, run, ln)
     keep = U.norm(q1 - q0) > eps
     at = np.r_[off, first_in[keep]]
     order = np.argsort(at, kind="stable")

@@ -163,23 +163,8 @@ def _join_collinear(scene: Scene, segs: Segments, eps: float) -> tuple[np.ndarra
     r0, ur = q0[ref], u[ref]
     t0, t1 = U.rowdot(q0 - r0, ur), U.rowdot(q1 - r0, ur)
     a, b = np.minimum(t0, t1), np.maximum(t0, t1)
-    o2 = np.lexsort((a, gid))
-    g2, a2 = gid[o2], a[o2]
-    # the highest end so far in each line, through ranks of b (a cumulative max that starts
-    # again at every line: the line's id dominates the key)
-    rank = np.empty(n, np.int64)
-    by_b = np.argsort(b[o2], kind="stable")
-    rank[by_b] = np.arange(n)
-    key = np.cumsum(np.r_[0, g2[1:] != g2[:-1]]).astype(np.int64) * n + rank  # g2 is sorted
-    run = np.maximum.accumulate(key)
-    prev_hi = b[o2][by_b[run % n]]
-    new = np.r_[True, (g2[1:] != g2[:-1]) | (a2[1:] > prev_hi[:-1] + tol)]
-    chain = np.cumsum(new) - 1
-    starts = np.flatnonzero(new)
-    ends = np.r_[starts[1:], n] - 1
-    lo_seg = o2[starts]  # the segment whose low end starts the chain
-    hi_seg = o2[by_b[run[ends] % n]]  # the one that reaches its highest end
-    single = np.bincount(chain, minlength=len(starts)) == 1
+    chain, lo_seg, hi_seg = G.interval_runs(gid, a, b, tol)
+    single = np.bincount(chain, minlength=len(lo_seg)) == 1
     P_lo = np.where((t0[lo_seg] <= t1[lo_seg])[:, None], segs.p0[lo_seg], segs.p1[lo_seg])
     P_hi = np.where((t1[hi_seg] >= t0[hi_seg])[:, None], segs.p1[hi_seg], segs.p0[hi_seg])
     p0 = np.where(single[:, None], segs.p0[lo_seg], P_lo)
