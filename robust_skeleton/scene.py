@@ -270,8 +270,8 @@ class Scene:
     # ----------------------------------------------------------------- triangles
     @cached_property
     def face_convex(self) -> np.ndarray:
-        """Per face: no corner turns the other way (triangles always; only the corners of
-        larger faces are looked at)."""
+        """Per face: no corner turns the other way, nor back on itself (the tip of a slit of
+        zero width); triangles always, only the corners of larger faces are looked at."""
         big = self.face_sizes > 3
         c = np.flatnonzero(big[self.corner_face])
         P = self.corner_2d()
@@ -279,7 +279,7 @@ class Scene:
         e2 = P[self.corner_next[c]] - P[c]
         cr = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
         scale = U.norm(e1) * U.norm(e2)
-        concave = cr < -1e-12 * scale
+        concave = (cr < -1e-12 * scale) | ((cr <= 1e-12 * scale) & (U.rowdot(e1, e2) < 0))
         return np.bincount(self.corner_face[c[concave]], minlength=self.n_faces) == 0
 
     @cached_property
