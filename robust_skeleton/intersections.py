@@ -163,13 +163,17 @@ def compute_ielements(scene: Scene, eps: float, tri_ids: np.ndarray) -> IElement
 
 
 def _join_pieces(p0: np.ndarray, p1: np.ndarray, ef: np.ndarray, n_faces: int, eps: float):
-    """The i-edges of a face pair from its triangle pairs' pieces: the pieces on one line (the
-    pair's longest piece's, to ``Tolerances.collinear``) that touch or overlap are joined into
-    one, from the lowest end to the highest along it; then what is no longer than eps goes. A
-    crossing through sliver triangles (the fan of a re-split n-gon) comes in pieces shorter than
-    eps: dropped one by one, they would leave its end more than eps short of the face's edge,
-    and the cut would close no piece. Off-line pieces (contacts of nearly coplanar faces) are
-    kept as they are when longer than eps. Returns (p0, p1, face pairs, lower face first)."""
+    """The i-edges of a face pair from its triangle pairs' pieces, pieces no longer than eps
+    dropped, but not one by one: a crossing through sliver triangles (the fan of a re-split
+    n-gon) comes in pieces shorter than eps that, dropped, would leave its end more than eps
+    short of the face's edge, and the cut would close no piece. So the pieces on one line (the
+    pair's longest piece's, to ``Tolerances.collinear``) that touch or overlap form runs; a run
+    with a piece no longer than eps becomes one i-edge, from its lowest end to its highest
+    along the line, kept if longer than eps; the pieces of the other runs stay as they are
+    (joining those too moved the forest's nodes and made more of its samples wrong: 61 -> 109
+    on the changed faces, against 47 -> 41 this way). Off-line pieces (contacts of nearly
+    coplanar faces) are kept when longer than eps. Returns (p0, p1, face pairs, lower face
+    first)."""
     ef = np.sort(ef, axis=1)
     d = p1 - p0
     L = U.norm(d)
@@ -195,18 +199,24 @@ def _join_pieces(p0: np.ndarray, p1: np.ndarray, ef: np.ndarray, n_faces: int, e
     p_lo = np.where((s0[ln] <= s1[ln])[:, None], p0[ln], p1[ln])
     p_hi = np.where((s0[ln] <= s1[ln])[:, None], p1[ln], p0[ln])
     run, r0, r1 = G.interval_runs(gid[ln], lo, hi, tol)
+    # only the runs that hold a piece no longer than eps are joined; the pieces of the others
+    # stay as they are (where a crossing changes triangle, its pieces meet at a point that the
+    # skeleton's nodes may rest on)
+    short = np.bincount(run, weights=L[ln] <= eps, minlength=len(r0)) > 0
+    alone = np.flatnonzero(~short[run] & (L[ln] > eps))
     single = np.bincount(run, minlength=len(r0)) == 1
     q0 = np.where(single[:, None], p0[ln[r0]], p_lo[r0])  # a piece alone keeps its direction
     q1 = np.where(single[:, None], p1[ln[r0]], p_hi[r1])
     # each run in the place of its first piece in the input
     first_in = np.full(len(r0), len(L))
     np.minimum.at(first_in, run, ln)
-    keep = U.norm(q1 - q0) > eps
-    at = np.r_[off, first_in[keep]]
+    keep = short & (U.norm(q1 - q0) > eps)
+    kept = np.r_[off, ln[alone]]
+    at = np.r_[kept, first_in[keep]]
     order = np.argsort(at, kind="stable")
-    P0 = np.concatenate([p0[off], q0[keep]])[order]
-    P1 = np.concatenate([p1[off], q1[keep]])[order]
-    EF = np.concatenate([ef[off], ef[ln[r0[keep]]]])[order]
+    P0 = np.concatenate([p0[kept], q0[keep]])[order]
+    P1 = np.concatenate([p1[kept], q1[keep]])[order]
+    EF = np.concatenate([ef[kept], ef[ln[r0[keep]]]])[order]
     return P0, P1, EF
 
 

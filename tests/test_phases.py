@@ -1291,8 +1291,9 @@ def test_a_crossing_through_sliver_triangles_is_cut_from_edge_to_edge():
 @given(st.data())
 def test_joined_pieces_are_the_union_of_each_pairs_collinear_pieces(data):
     """Pieces cut at random from a few disjoint intervals on one line per face pair (many of them
-    shorter than eps), shuffled and turned at random: the joined i-edges are those intervals,
-    each once, and exactly those longer than eps."""
+    shorter than eps), shuffled and turned at random: an interval cut in pieces of which one is
+    no longer than eps comes out as one i-edge when longer than eps; the pieces of the others
+    come out as they went in."""
     from robust_skeleton.intersections import _join_pieces
 
     eps = 1e-3
@@ -1306,9 +1307,13 @@ def test_joined_pieces_are_the_union_of_each_pairs_collinear_pieces(data):
         ends[1::2] = np.where(short, np.minimum(ends[1::2], ends[::2] + rng.uniform(0, 2 * eps)), ends[1::2])
         faces = [2 * pair + 1, 2 * pair + 10]
         for a, b in zip(ends[::2], ends[1::2], strict=True):
-            if b - a > eps:
-                want.append((faces[0], faces[1], o + a * u, o + b * u))
             cuts = np.r_[a, np.sort(rng.uniform(a, b, size=rng.integers(0, 6))), b]
+            if np.diff(cuts).min() <= eps:
+                if b - a > eps:
+                    want.append((faces[0], faces[1], o + a * u, o + b * u))
+            else:
+                want += [(faces[0], faces[1], o + s * u, o + t * u)
+                         for s, t in zip(cuts[:-1], cuts[1:], strict=True)]
             for s, t in zip(cuts[:-1], cuts[1:], strict=True):
                 q = [o + s * u, o + t * u][::rng.choice([-1, 1])]
                 p0.append(q[0])
