@@ -309,7 +309,12 @@ class Scene:
                 area2 = np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1])
                 flip = area2 < 0
                 pp = poly[::-1] if flip else poly
-                t = np.asarray(manifold3d.triangulate([pp]), dtype=np.int64)
+                # triangulated with its corners moved inwards by 1e-6 of its extent, so that an
+                # outline that runs back on itself (a zero-width slit, a keyhole's bridge) has
+                # its two sides apart: each side is then an edge of a triangle with area, not
+                # only of zero-area triangles (the triangles index the true corners)
+                t = np.asarray(manifold3d.triangulate([_inset(pp, 1e-6 * float(np.ptp(pp, axis=0).max()))]),
+                               dtype=np.int64)
                 if flip:
                     t = (e - s - 1) - t
                     t = t[:, ::-1]
@@ -324,3 +329,15 @@ class Scene:
     def tri_vertices(self) -> np.ndarray:
         """(t,3,3) float64 corner positions of each triangle."""
         return self.vertices[self.corner_verts[self.triangles[0]]]
+
+
+def _inset(P: np.ndarray, d: float) -> np.ndarray:
+    """The corners of a counter-clockwise polygon moved by d along their inward bisectors
+    (corners where the outline turns back on itself, whose bisector vanishes, stay)."""
+    def left(e):
+        e = e / np.maximum(U.norm(e), 1e-300)[:, None]
+        return np.stack([-e[:, 1], e[:, 0]], axis=1)
+
+    b = left(P - np.roll(P, 1, axis=0)) + left(np.roll(P, -1, axis=0) - P)
+    L = U.norm(b)
+    return P + np.where(L > 1e-9, d / np.maximum(L, 1e-300), 0.0)[:, None] * b

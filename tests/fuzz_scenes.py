@@ -162,10 +162,9 @@ def _house(b: Builder, draw):
 
 
 def _ngon(b: Builder, draw):
-    """A concave n-gon, flat on the ground or raised: an L, a U (both also extruded as prisms), a
-    keyhole (a square with a square hole joined to its outline by a bridge of zero width, as CAD
-    exports holes) or a square with a slit from its edge to its centre (zero or 1e-5 wide at its
-    mouth)."""
+    """A concave n-gon, flat on the ground, raised, or extruded as a prism: an L, a U, a keyhole
+    (a square with a square hole joined to its outline by a bridge of zero width, as CAD exports
+    holes) or a square with a slit from its edge to its centre (zero or 1e-5 wide at its mouth)."""
     x0, y0 = draw(half(-4, 0)), draw(half(-4, 0))
     s = draw(half(1, 2))
     shape = draw(st.sampled_from(["L", "U", "keyhole", "slit"]))
@@ -182,9 +181,7 @@ def _ngon(b: Builder, draw):
     xy = [(x0 + s * px, y0 + s * py) for px, py in pts]
     z = draw(st.sampled_from([0.0, 0.5, 1.0]))
     n = len(xy)
-    # (keyholes and slits lie flat: the walls of a prism would stand on a zero-width slit, whose
-    # edge the face's own triangles do not have: README, Known limits)
-    if shape in ("keyhole", "slit") or draw(st.booleans()):
+    if draw(st.booleans()):
         b.add([[x, y, z] for x, y in xy], [list(range(n))])
     else:
         h = draw(half(1, 2))
