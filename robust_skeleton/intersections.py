@@ -196,27 +196,26 @@ def _join_pieces(p0: np.ndarray, p1: np.ndarray, ef: np.ndarray, n_faces: int, e
     if ln.size == 0:
         return p0[off], p1[off], ef[off]
     lo, hi = np.minimum(s0[ln], s1[ln]), np.maximum(s0[ln], s1[ln])
-    p_lo = np.where((s0[ln] <= s1[ln])[:, None], p0[ln], p1[ln])
-    p_hi = np.where((s0[ln] <= s1[ln])[:, None], p1[ln], p0[ln])
     run, r0, r1 = G.interval_runs(gid[ln], lo, hi, tol)
     # only the runs that hold a piece no longer than eps are joined; the pieces of the others
     # stay as they are (where a crossing changes triangle, its pieces meet at a point that the
-    # skeleton's nodes may rest on)
+    # skeleton's nodes may rest on). A joined run kept is more than one piece: from the lowest
+    # end of its first piece to the highest of the piece that reaches farthest
     short = np.bincount(run, weights=L[ln] <= eps, minlength=len(r0)) > 0
-    alone = np.flatnonzero(~short[run] & (L[ln] > eps))
-    single = np.bincount(run, minlength=len(r0)) == 1
-    q0 = np.where(single[:, None], p0[ln[r0]], p_lo[r0])  # a piece alone keeps its direction
-    q1 = np.where(single[:, None], p1[ln[r0]], p_hi[r1])
+    fwd = s0 <= s1
+    i0, i1 = ln[r0], ln[r1]
+    q0 = np.where(fwd[i0][:, None], p0[i0], p1[i0])
+    q1 = np.where(fwd[i1][:, None], p1[i1], p0[i1])
     # each run in the place of its first piece in the input
     first_in = np.full(len(r0), len(L))
     np.minimum.at(first_in, run, ln)
     keep = short & (U.norm(q1 - q0) > eps)
-    kept = np.r_[off, ln[alone]]
+    kept = np.r_[off, ln[~short[run]]]
     at = np.r_[kept, first_in[keep]]
     order = np.argsort(at, kind="stable")
     P0 = np.concatenate([p0[kept], q0[keep]])[order]
     P1 = np.concatenate([p1[kept], q1[keep]])[order]
-    EF = np.concatenate([ef[kept], ef[ln[r0[keep]]]])[order]
+    EF = np.concatenate([ef[kept], ef[i0[keep]]])[order]
     return P0, P1, EF
 
 

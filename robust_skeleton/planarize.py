@@ -72,8 +72,7 @@ def pinched_faces(scene: Scene, eps: float) -> np.ndarray:
     cum = np.cumsum(seg)
     start = np.repeat(np.cumsum(k) - k, k)
     arc[c] = cum - seg - np.r_[0.0, cum][start]
-    per = np.zeros(scene.n_faces)
-    np.add.at(per, f, seg)
+    per = np.bincount(f, weights=seg, minlength=scene.n_faces)
 
     def along(a, b):  # the shorter way round the outline between corners a and b
         d = np.abs(arc[a] - arc[b])
