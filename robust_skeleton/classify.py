@@ -164,10 +164,17 @@ def smooth_edges(scene, eps: float, sides, segs) -> np.ndarray:
     # collinear edges of a face, at a T-vertex), or overlap one end of it.
     m = Tolerances(eps).merge_points
     pad = m * (1 + 1e-9)
-    k = scene.face_sizes[segs.face]
-    for sl in G.weight_chunks(k):  # every segment against every edge of its face
-        rs = np.repeat(np.arange(sl.start, sl.stop), k[sl])
+    # only the segments of faces with an edge still smooth, each against those edges of its face
+    has = np.zeros(scene.n_faces, bool)
+    has[scene.corner_face[okc][smooth[cw_all[okc]]]] = True
+    seg = np.flatnonzero(has[segs.face])
+    k = scene.face_sizes[segs.face[seg]]
+    for sl in G.weight_chunks(k):  # every such segment against every edge of its face
+        rs = seg[np.repeat(np.arange(sl.start, sl.stop), k[sl])]
         c = scene.face_offsets[segs.face[rs]] + G.ragged_arange(k[sl])
+        w = cw_all[c]
+        keep = np.flatnonzero((w >= 0) & smooth[np.maximum(w, 0)])
+        rs, c = rs[keep], c[keep]
         a, b = V[scene.corner_verts[c]], V[scene.corner_verts[scene.corner_next[c]]]
         s0, s1 = segs.p0[rs], segs.p1[rs]
         # boxes farther apart than m on an axis (with a margin for rounding): no point of one
@@ -182,7 +189,7 @@ def smooth_edges(scene, eps: float, sides, segs) -> np.ndarray:
         along = on[0] & on[1]
         for i, j in ((2, 3), (0, 2), (0, 3), (1, 2), (1, 3)):
             along |= on[i] & on[j] & (U.norm(pts[i] - pts[j]) > m)
-        smooth[cw_all[c[along & okc[c]]]] = False
+        smooth[cw_all[c[along]]] = False
     return smooth
 
 
@@ -391,7 +398,7 @@ def _cell_states(scene, light, eps, tracer: Tracer, regions: Regions, verts, arr
     big = size >= tol.cell_min
     votes = np.maximum(tol.cell_votes, -(-size // tol.cell_stride))
     rng = np.random.default_rng(20261217)
-    o = np.lexsort((rng.random(len(mem)), cid))
+    o = G.lexsort2(rng.random(len(mem)), cid)
     rank = np.arange(len(o)) - G.offsets_from_sizes(size)[:-1][cid[o]]
     sel = o[(rank < votes[cid[o]]) & big[cid[o]]]
     rep, c = mem[sel], cid[sel]
