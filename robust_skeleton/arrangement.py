@@ -149,7 +149,7 @@ def _join_bins(parts: list, sels: list) -> tuple[Graph, Vertices, tuple]:
     n0 = parts[0][1].n_orig
     se = np.concatenate([p[1].split_edge for p in parts])
     st = np.concatenate([p[1].split_t for p in parts])
-    o = np.lexsort((st, se))
+    o = G.lexsort2(st, se)
     rank = np.empty_like(o)
     rank[o] = np.arange(len(o))
     ns = np.array([len(p[1].split_t) for p in parts])
@@ -666,7 +666,7 @@ class Arrangement:
         dvec = xy_v - xy_u
         ang = np.arctan2(dvec[:, 1], dvec[:, 0])
         korig = hf * NV + hu
-        o = np.lexsort((ang, korig))
+        o = G.lexsort2(ang, korig)
         # position of each half-edge in the angular order around its origin
         ko = korig[o]
         start = np.r_[True, ko[1:] != ko[:-1]]

@@ -9,6 +9,42 @@ import numpy as np
 _INT64_MAX = np.iinfo(np.int64).max
 
 
+def lexsort2(minor: np.ndarray, major: np.ndarray) -> np.ndarray:
+    """``np.lexsort((minor, major))`` for integer ``major`` and float ``minor`` keys, the same
+    order, by one stable argsort of major + minor squeezed into [0, 0.5]: rounding keeps that
+    key monotone, so it can only tie rows, and the tied runs whose minors it put out of order
+    are lexsorted again. Several times faster than np.lexsort on float keys that are not
+    nearly sorted already; non-finite minors go to np.lexsort."""
+    m = np.asarray(minor, dtype=np.float64)
+    n = len(m)
+    if n < 2:
+        return np.arange(n, dtype=np.int64)
+    M = np.asarray(major, dtype=np.int64)
+    lo, hi = m.min(), m.max()
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return np.lexsort((m, M))
+    if int(M.max()) - int(M.min()) >= 1 << 31:  # dense ranks instead (fewer than 2**31)
+        ob = np.argsort(M)
+        Ms = M[ob]
+        M = np.empty(n, np.int64)
+        M[ob] = np.cumsum(np.r_[0, Ms[1:] != Ms[:-1]])
+    key = (M - M.min()).astype(np.float64)
+    if hi > lo:
+        key += (m - lo) * (0.5 / (hi - lo))
+    o = np.argsort(key, kind="stable")
+    ks = key[o]
+    eq = ks[1:] == ks[:-1]
+    bad = eq & (m[o[1:]] < m[o[:-1]])
+    if bad.any():
+        run = np.cumsum(np.r_[True, ~eq])
+        redo = np.zeros(int(run[-1]) + 1, bool)
+        redo[run[1:][bad]] = True
+        pos = np.flatnonzero(redo[run])
+        sub = o[pos]
+        o[pos] = sub[np.lexsort((sub, m[sub], run[pos]))]
+    return o
+
+
 def offsets_from_sizes(sizes: np.ndarray) -> np.ndarray:
     """CSR offsets (n+1,) from row sizes (n,): row i is items[offsets[i]:offsets[i+1]]."""
     sizes = np.asarray(sizes, dtype=np.int64)
@@ -60,7 +96,7 @@ def interval_runs(group: np.ndarray, lo: np.ndarray, hi: np.ndarray,
     if n == 0:
         z = np.zeros(0, np.int64)
         return z, z, z
-    o = np.lexsort((lo, group))
+    o = lexsort2(lo, group)
     g, a = group[o], lo[o]
     # the highest hi so far within the group: a cumulative max of keys that the group's place
     # in the order dominates (dense group number x n + the rank of hi)

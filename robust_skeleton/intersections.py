@@ -181,7 +181,7 @@ def _join_pieces(p0: np.ndarray, p1: np.ndarray, ef: np.ndarray, n_faces: int, e
         return p0, p1, ef
     tol = Tolerances(eps).collinear
     key = G.pack_keys(ef[:, 0], ef[:, 1], bounds=(n_faces, n_faces))
-    o = np.lexsort((-L, key))  # by face pair, its longest piece first
+    o = G.lexsort2(-L, key)  # by face pair, its longest piece first
     first = G.group_starts(key[o])
     gid = np.empty(len(o), np.int64)
     gid[o] = np.cumsum(first) - 1

@@ -245,7 +245,7 @@ def _outlines_with_splits(scene: Scene, verts: Vertices, faces: np.ndarray, real
     overlap, so splits would fold the outline) keep their corners only."""
     k = scene.face_sizes[faces]
     cc = scene.face_offsets[faces].repeat(k) + G.ragged_arange(k)
-    so = np.lexsort((verts.split_t, verts.split_edge))
+    so = G.lexsort2(verts.split_t, verts.split_edge)
     se = verts.split_edge[so]
     e = scene.corner_edge[cc]
     first = np.searchsorted(se, e, side="left")

@@ -148,7 +148,7 @@ def _join_collinear(scene: Scene, segs: Segments, eps: float) -> tuple[np.ndarra
     pending = L > 0
     # the buckets (kc numbers them in (face, direction) order), each longest first: sorted once,
     # each round keeps the order's pending part
-    by_bucket = np.lexsort((-L, kc))
+    by_bucket = G.lexsort2(-L, kc)
     for _ in range(3):
         order = by_bucket[pending[by_bucket]]
         if not order.size:
@@ -469,7 +469,9 @@ def _nodes(scene: Scene, light, eps: float, iel: IElements, sil: np.ndarray):
     n_cand = len(n_t)
     # merge nodes closer than eps along their edge (seed 5.3.4)
     lens = U.norm(G.take_rows(V, E[sil, 1]) - G.take_rows(V, E[sil, 0]))
-    o = np.lexsort((kinds, n_t, n_edge))
+    # the candidates come in kind order, which ties in (edge, t) keep: the order of
+    # np.lexsort((kinds, n_t, n_edge))
+    o = G.lexsort2(n_t, n_edge)
     n_edge, n_t, kinds, n_other = n_edge[o], n_t[o], kinds[o], n_other[o]
     brk = np.r_[True, (n_edge[1:] != n_edge[:-1]) | ((n_t[1:] - n_t[:-1]) * lens[n_edge[1:]] > eps)]
     brk = brk[: len(n_t)]  # no candidates at all (nothing is a silhouette): no nodes
@@ -711,7 +713,7 @@ def _lit_on_arcs(arcs, e, t, tol) -> np.ndarray:
     arc_edge, t0, t1, lit = arcs
     if not len(arc_edge):
         return np.zeros(len(e), bool)
-    o = np.lexsort((t0, arc_edge))
+    o = G.lexsort2(t0, arc_edge)
     ae, a0, a1, al = arc_edge[o], t0[o], t1[o], lit[o]
     # arcs of one edge are consecutive in (edge, t0) order; find the last arc starting before t
     pos = np.searchsorted(ae * 4.0 + a0, e * 4.0 + t + tol, side="right") - 1

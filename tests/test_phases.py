@@ -646,6 +646,42 @@ def test_unique_pairs_are_numpy_uniques_rows():
         assert a.dtype == np.int64 and np.array_equal(np.c_[a, b], ref)
 
 
+@settings(max_examples=300, deadline=None)
+@given(st.data())
+def test_lexsort2_is_numpys_lexsort(data):
+    """grouping.lexsort2 (the float-keyed sorts of nodes, buckets, runs and cycles) gives
+    np.lexsort((minor, major))'s order exactly: minor keys with ties, values a few ulps apart
+    (which its one float key cannot tell apart), signed zeros, one value; major keys dense,
+    sparse beyond 2**31 and 2**53, bools; non-finite minors (np.lexsort itself)."""
+    from robust_skeleton.grouping import lexsort2
+
+    n = data.draw(st.integers(0, 300))
+    base = data.draw(st.sampled_from([0.0, 1.0, -3.5, 1e8, 1e-300]))
+    kind = data.draw(st.sampled_from(["ties", "ulps", "spread", "zeros", "inf"]))
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+    if kind == "ties":
+        minor = base + rng.integers(0, 4, n).astype(float)
+    elif kind == "ulps":
+        # spread values, half of them one or two ulps off another: distinct floats, one key
+        minor = base + rng.normal(size=n) * 1e3
+        k = rng.random(n) < 0.5
+        minor[k] = np.nextafter(np.nextafter(minor[rng.integers(0, n, n)][k], np.inf), np.inf)
+        j = k & (rng.random(n) < 0.5)
+        minor[j] = np.nextafter(minor[j], -np.inf)
+    elif kind == "spread":
+        minor = base + rng.normal(size=n) * 10.0 ** rng.uniform(-12, 6)
+    elif kind == "zeros":
+        minor = np.where(rng.random(n) < 0.5, 0.0, -0.0)
+    else:
+        minor = rng.choice([0.0, 1.0, np.inf, -np.inf, np.nan], n)
+    span = data.draw(st.sampled_from([0, 1, 3, 1000, 2**40, 2**62]))
+    if span == 0:  # far apart and adjacent at once: one float cannot hold 2**60 + 1
+        major = rng.choice(np.array([-5, 0, 2**60, 2**60 + 1, 2**60 + 2], np.int64), n)
+    else:
+        major = rng.integers(-span, span, n, dtype=np.int64) if span > 1 else rng.random(n) < 0.5
+    assert np.array_equal(lexsort2(minor, major), np.lexsort((minor, major)))
+
+
 def test_top_ranks_in_rows_are_the_lexsorts_ranks():
     """grouping.top_ranks_in_rows (sample_points' longest edges) gives the ranks of
     np.lexsort((-values, row)) below k, k for the rest: ties (equal lengths of a box's edges) by
