@@ -297,32 +297,13 @@ class Scene:
         kk = k[tf]
         real = np.stack([j == 1, np.ones_like(j, dtype=bool), j + 1 == kk - 1], axis=1)
         out_t, out_f, out_r = [tris], [tf], [real]
-        # concave n-gons: ear clipping via manifold3d (rare)
+        # concave n-gons: ear clipping by manifold3d, many faces a call
         cc = np.flatnonzero(~conv)
         if cc.size:
-            import manifold3d
-
-            P = self.corner_2d()
-            for f in cc:
-                s, e = self.face_offsets[f], self.face_offsets[f + 1]
-                poly = P[s:e]
-                area2 = np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1])
-                flip = area2 < 0
-                pp = poly[::-1] if flip else poly
-                # triangulated with its corners moved inwards by 1e-6 of its extent, so that an
-                # outline that runs back on itself (a zero-width slit, a keyhole's bridge) has
-                # its two sides apart: each side is then an edge of a triangle with area, not
-                # only of zero-area triangles (the triangles index the true corners)
-                t = np.asarray(manifold3d.triangulate([_inset(pp, 1e-6 * float(np.ptp(pp, axis=0).max()))]),
-                               dtype=np.int64)
-                if flip:
-                    t = (e - s - 1) - t
-                    t = t[:, ::-1]
-                n = e - s
-                d = (np.roll(t, -1, axis=1) - t) % n
-                out_r.append((d == 1) | (d == n - 1))
-                out_t.append(t + s)
-                out_f.append(np.full(len(t), f))
+            t, f_of, real_t = _triangulate_concave(self.corner_2d(), self.face_offsets, cc)
+            out_t.append(t)
+            out_f.append(f_of)
+            out_r.append(real_t)
         return np.concatenate(out_t), np.concatenate(out_f), np.concatenate(out_r)
 
     @cached_property
@@ -331,13 +312,76 @@ class Scene:
         return self.vertices[self.corner_verts[self.triangles[0]]]
 
 
-def _inset(P: np.ndarray, d: float) -> np.ndarray:
-    """The corners of a counter-clockwise polygon moved by d along their inward bisectors
-    (corners where the outline turns back on itself, whose bisector vanishes, stay)."""
+TRIANGULATE_BATCH = 4096  # concave faces per manifold3d.triangulate call
+
+
+def _triangulate_concave(P: np.ndarray, face_offsets: np.ndarray, faces: np.ndarray):
+    """Triangles of the given (concave) faces from their corners' 2-D points P: (t,3) corner
+    indices, counter-clockwise as the face's outline, each triangle's face, and which of its
+    edges are face edges. Each outline is turned counter-clockwise, its corners moved inwards
+    by 1e-6 of its extent (so that an outline that runs back on itself, a zero-width slit or a
+    keyhole's bridge, has its two sides apart: each is then an edge of a triangle with area),
+    scaled to a unit box and set in a cell of its own on a grid, and a batch of such disjoint
+    outlines is ear-clipped by one manifold3d.triangulate call. A face whose triangles come
+    back mixed with another's (never seen) is triangulated alone."""
+    import manifold3d
+
+    k = np.diff(face_offsets)[faces]
+    off = G.offsets_from_sizes(k)
+    pid = np.repeat(np.arange(len(faces)), k)
+    local = G.ragged_arange(k)
+    Q = P[face_offsets[faces][pid] + local]
+    nxt = G.next_in_rows(off)
+    flip = np.bincount(pid, weights=U.cross2(Q, Q[nxt]), minlength=len(faces)) < 0
+    # each outline counter-clockwise: a flipped face's corner j is its corner n-1-j
+    src = np.where(flip[pid], k[pid] - 1 - local, local)
+    Q = Q[off[pid] + src]
+    lo = np.minimum.reduceat(Q, off[:-1], axis=0)
+    ext = np.maximum(np.maximum.reduceat(Q, off[:-1], axis=0) - lo, 0.0).max(axis=1)
+    ext = np.where(ext > 0, ext, 1.0)
+    Q = _inset_rows(Q, off, 1e-6 * ext[pid])
+    w = int(np.ceil(np.sqrt(min(len(faces), TRIANGULATE_BATCH))))
+    cell = np.arange(len(faces)) % TRIANGULATE_BATCH
+    Q = (Q - lo[pid]) / ext[pid, None] + 2.0 * np.stack([cell % w, cell // w], axis=1)[pid]
+    tris, owner = [], []
+    for b in range(0, len(faces), TRIANGULATE_BATCH):
+        e = min(b + TRIANGULATE_BATCH, len(faces))
+        polys = np.split(Q[off[b]:off[e]], off[b + 1:e] - off[b])
+        t = np.asarray(manifold3d.triangulate(polys), dtype=np.int64).reshape(-1, 3) + off[b]
+        tp = pid[t]
+        mixed = np.zeros(len(faces), bool)
+        mixed[tp[(tp[:, 0] != tp[:, 1]) | (tp[:, 0] != tp[:, 2])].ravel()] = True
+        ok = ~mixed[tp].any(axis=1)
+        tris.append(t[ok])
+        owner.append(tp[ok, 0])
+        for i in np.flatnonzero(mixed):
+            ti = np.asarray(manifold3d.triangulate([Q[off[i]:off[i + 1]]]), dtype=np.int64).reshape(-1, 3)
+            tris.append(ti + off[i])
+            owner.append(np.full(len(ti), i))
+    t, own = np.concatenate(tris), np.concatenate(owner)
+    o = np.argsort(own, kind="stable")  # by face, as the faces come
+    t, own = t[o], own[o]
+    n = k[own][:, None]
+    j = t - off[own][:, None]  # corner within its (counter-clockwise) outline
+    fl = flip[own]
+    j = np.where(fl[:, None], n - 1 - j, j)
+    j[fl] = j[fl][:, ::-1]  # back to the face's own corner order, still counter-clockwise
+    d = (np.roll(j, -1, axis=1) - j) % n
+    return face_offsets[faces][own][:, None] + j, faces[own], (d == 1) | (d == n - 1)
+
+
+def _inset_rows(P: np.ndarray, off: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """The corners of counter-clockwise outlines (rows ``off`` of P) moved along their inward
+    bisectors, corner c by d[c] (corners where the outline turns back on itself, whose bisector
+    vanishes, stay)."""
+    nxt = G.next_in_rows(off)
+    prv = np.empty_like(nxt)
+    prv[nxt] = np.arange(len(nxt))
+
     def left(e):
         e = e / np.maximum(U.norm(e), 1e-300)[:, None]
         return np.stack([-e[:, 1], e[:, 0]], axis=1)
 
-    b = left(P - np.roll(P, 1, axis=0)) + left(np.roll(P, -1, axis=0) - P)
+    b = left(P - P[prv]) + left(P[nxt] - P)
     L = U.norm(b)
     return P + np.where(L > 1e-9, d / np.maximum(L, 1e-300), 0.0)[:, None] * b

@@ -682,6 +682,85 @@ def test_lexsort2_is_numpys_lexsort(data):
     assert np.array_equal(lexsort2(minor, major), np.lexsort((minor, major)))
 
 
+def _concave_faces(n: int, seed: int):
+    """n concave faces (L, U with collinear runs, keyhole, zero-width and 1e-5 slits, star), in
+    both windings, turned, scaled from 1e-3 to 1e3 and moved, on planes of several heights."""
+    shapes = [
+        [(0, 0), (2, 0), (2, 1), (1, 1), (1, 2), (0, 2)],
+        [(0, 0), (1, 0), (2, 0), (3, 0), (3, 2), (2, 2), (2, 1), (1, 1), (1, 2), (0, 2)],
+        [(0, 0), (3, 0), (3, 3), (0, 3), (0, 1.5), (1, 1.5), (1, 2), (2, 2), (2, 1), (1, 1),
+         (1, 1.5), (0, 1.5)],
+        [(0, 0), (3, 0), (3, 3), (0, 3), (0, 1.5), (1.5, 1.5), (0, 1.5)],
+        [(0, 0), (3, 0), (3, 3), (0, 3), (0, 1.5 + 1e-5), (1.5, 1.5), (0, 1.5)],
+        [(np.cos(a) * r, np.sin(a) * r)
+         for a, r in zip(np.linspace(0, 2 * np.pi, 16, endpoint=False), [1.0, 0.4] * 8, strict=True)],
+    ]
+    rng = np.random.default_rng(seed)
+    V, F = [], []
+    for i in range(n):
+        pts = np.array(shapes[i % len(shapes)], float)
+        if rng.random() < 0.5:
+            pts = pts[::-1]
+        th = rng.uniform(0, 2 * np.pi)
+        R = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+        pts = pts @ R.T * rng.uniform(1e-3, 1e3) + rng.uniform(-1e3, 1e3, 2)
+        z = rng.uniform(-5, 5)
+        F.append(list(range(len(V), len(V) + len(pts))))
+        V += [(x, y, z) for x, y in pts]
+    off = np.cumsum([0] + [len(f) for f in F])
+    return Scene(np.array(V), off, np.concatenate(F))
+
+
+def _check_triangles(sc):
+    """Each face's triangles use its own corners, cover its area, turn as it does, and flag each
+    of its edges exactly once, as a side of a triangle with area."""
+    t, f, real = sc.triangles
+    off = sc.face_offsets
+    assert ((t >= off[f][:, None]) & (t < off[f + 1][:, None])).all()
+    P = sc.corner_2d()
+    a, b, c = P[t[:, 0]], P[t[:, 1]], P[t[:, 2]]
+    ta = 0.5 * ((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+    nxt = np.r_[np.arange(1, len(P)), 0]
+    nxt[off[1:] - 1] = off[:-1]
+    fa = 0.5 * np.bincount(sc.corner_face, weights=P[:, 0] * P[nxt, 1] - P[nxt, 0] * P[:, 1])
+    assert np.allclose(np.bincount(f, weights=ta, minlength=sc.n_faces), fa, rtol=1e-12, atol=0)
+    assert (ta * fa[f] >= 0).all()
+    e = np.concatenate([t[:, [0, 1]][real[:, 0]], t[:, [1, 2]][real[:, 1]], t[:, [2, 0]][real[:, 2]]])
+    assert np.array_equal(np.sort(e[:, 0]), np.arange(len(P)))  # each corner starts one face edge
+    assert (nxt[e[:, 0]] == e[:, 1]).all()
+    # and each edge with length is a side of a triangle with area (so are both sides of a slit)
+    ar = np.concatenate([ta[real[:, 0]], ta[real[:, 1]], ta[real[:, 2]]])
+    long_ = np.linalg.norm(P[e[:, 1]] - P[e[:, 0]], axis=1) > 0
+    assert (np.abs(ar[long_]) > 0).all()
+
+
+def test_concave_faces_are_triangulated_in_batches(monkeypatch):
+    """Scene.triangles ear-clips concave faces many to a manifold3d call (each outline in a cell of
+    its own): 3,000 faces of six concave shapes (keyholes and slits among them), both windings,
+    sizes 1e-3 to 1e3, in several batches, each slit's two sides on triangles with area; and
+    when a batch returns a triangle that mixes two faces' corners, those faces are triangulated
+    alone."""
+    import manifold3d
+
+    from robust_skeleton import scene as S
+
+    sc = _concave_faces(3000, 3)
+    assert not sc.face_convex.any()
+    _check_triangles(sc)
+
+    real = manifold3d.triangulate
+
+    def mixing(polys, *a):
+        t = np.asarray(real(polys, *a))
+        if len(polys) > 1:  # a triangle across the first two outlines
+            t = np.r_[t, [[0, 1, len(polys[0])]]]
+        return t
+
+    monkeypatch.setattr(manifold3d, "triangulate", mixing)
+    monkeypatch.setattr(S, "TRIANGULATE_BATCH", 100)
+    _check_triangles(_concave_faces(250, 4))
+
+
 def test_top_ranks_in_rows_are_the_lexsorts_ranks():
     """grouping.top_ranks_in_rows (sample_points' longest edges) gives the ranks of
     np.lexsort((-values, row)) below k, k for the rest: ties (equal lengths of a box's edges) by
