@@ -703,7 +703,8 @@ class Arrangement:
         while not np.array_equal(pr, pr[pr]):
             d = d + d[pr]
             pr = pr[pr]
-        order = np.lexsort((d, lab))
+        # (cycle, step) pairs are unique: one quicksort of their packed keys is np.lexsort((d, lab))
+        order = np.argsort(lab * np.int64(2 * m) + d)
         hf, hu, hv, he, lab = hf[order], hu[order], hv[order], he[order], lab[order]
         xy_u, xy_v = G.take_rows(xy_u, order), G.take_rows(xy_v, order)
         cstart = np.flatnonzero(np.r_[True, lab[1:] != lab[:-1]])

@@ -56,12 +56,15 @@ class _TriangleGrid:
             o = np.argsort(key, kind="stable")
             cells, start = np.unique(key[o], return_index=True)
             it = item[o]
-            self.levels.append((cells, np.r_[start, len(o)], ids[it], tlo[it], thi[it], h, base))
+            # the boxes per axis, each a contiguous row (a 1-D take is several times faster)
+            self.levels.append((cells, np.r_[start, len(o)], ids[it], np.ascontiguousarray(tlo[it].T),
+                                np.ascontiguousarray(thi[it].T), h, base))
 
     def near(self, P: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
         """(query index, triangle id) pairs, deduplicated, for triangles whose bounding boxes
         meet the boxes P +- r."""
         qs, ts = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
+        PT = np.ascontiguousarray(P.T)
         for cells, start, tri, elo, ehi, h, base in self.levels:
             q, key = U.cells_of(np.floor((P - r - base) / h).astype(np.int64),
                                 np.floor((P + r - base) / h).astype(np.int64))
@@ -75,8 +78,8 @@ class _TriangleGrid:
                 e = np.repeat(start[j[sl]], c[sl]) + G.ragged_arange(c[sl])
                 # box test one axis at a time, keeping only the survivors
                 for ax in range(3):
-                    p = P[qc, ax]
-                    m = (p >= elo[e, ax] - r) & (p <= ehi[e, ax] + r)
+                    p = np.take(PT[ax], qc)
+                    m = (p >= np.take(elo[ax], e) - r) & (p <= np.take(ehi[ax], e) + r)
                     qc, e = qc[m], e[m]
                 return qc, tri[e]
 
@@ -103,6 +106,7 @@ class Tracer:
         self.tri_face = tface
         self.tri_real = treal
         self.tri_v = tv
+        self.tri_v0 = np.ascontiguousarray(tv[:, 0])  # first corners (plane tests)
         self.center = scene.center
         self.empty = self.tri_ids.size == 0
         if not self.empty:
@@ -226,8 +230,9 @@ class Tracer:
         ``Tolerances.coplanar``). A ray leaving a face meets that plane only where it starts, so
         nothing in it can block the ray: a window's ray is not blocked by the wall it lies on,
         even when the light sees both edge-on and the ray runs along the wall."""
-        n = self.scene.face_normals[face]
-        h = np.einsum("mkj,mj->mk", self.tri_v[tri] - self.scene.face_centroid[face][:, None, :], n)
+        n = G.take_rows(self.scene.face_normals, face)
+        h = np.einsum("mkj,mj->mk", G.take_rows(self.tri_v, tri)
+                      - G.take_rows(self.scene.face_centroid, face)[:, None, :], n)
         return np.abs(h).max(axis=1) <= Tolerances(self.eps).coplanar
 
     def _cast(self, O: np.ndarray, D: np.ndarray, tmax: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -500,9 +505,11 @@ class Tracer:
 
         def part(sl):  # the events are independent: parts side by side
             q, tri = grid.near(X[sl], r)
+            # the plane test needs one corner: the triangles are gathered for those it keeps
+            near = np.abs(U.rowdot(G.take_rows(X[sl], q) - G.take_rows(self.tri_v0, tri),
+                                   G.take_rows(unit, tri))) <= r
+            q, tri = q[near], tri[near]
             T = G.take_rows(self.tri_v, tri)
-            near = np.abs(U.rowdot(X[sl][q] - T[:, 0], G.take_rows(unit, tri))) <= r
-            q, tri, T = q[near], tri[near], T[near]
             ray = rays[sl][q]
             cls, _ = P.classify_stab(O[ray], D[ray], T, self.tri_real[tri], self.eps)
             ok = cls != P.MISS
