@@ -81,6 +81,14 @@ def next_in_rows(offsets: np.ndarray) -> np.ndarray:
     return nxt
 
 
+def prev_in_rows(offsets: np.ndarray) -> np.ndarray:
+    """For each item of a CSR layout, the index of the previous item of its row, cyclically
+    (the inverse of :func:`next_in_rows`)."""
+    prv = np.arange(int(offsets[-1])) - 1
+    prv[offsets[:-1]] = offsets[1:] - 1
+    return prv
+
+
 def group_starts(sorted_keys: np.ndarray) -> np.ndarray:
     """True where a run of equal keys begins in a sorted array."""
     k = np.asarray(sorted_keys)

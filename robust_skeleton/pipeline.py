@@ -275,8 +275,7 @@ def _shared_edges(scene, regions, verts, arr, areas) -> _Shared:
     # pieces whose outline folds back on itself (a spike: two consecutive edges at more than
     # about 179 degrees): where near-parallel segments of several steps meet, the overlay's
     # cycles can fold, and such a piece may lie on both sides of a step's segment
-    prv = np.empty_like(nxt)
-    prv[nxt] = np.arange(len(nxt))
+    prv = G.prev_in_rows(regions.offsets)
     e_in, e_out = xy - xy[prv], xy[nxt] - xy
     spike = (U.rowdot(e_in, e_out) < 0) & (np.abs(U.cross2(e_in, e_out))
                                             <= 0.02 * U.norm(e_in) * U.norm(e_out))

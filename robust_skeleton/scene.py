@@ -326,11 +326,11 @@ def _triangulate_concave(P: np.ndarray, face_offsets: np.ndarray, faces: np.ndar
     back mixed with another's (never seen) is triangulated alone."""
     import manifold3d
 
-    k = np.diff(face_offsets)[faces]
+    corners, k = G.csr_gather(face_offsets, faces)
     off = G.offsets_from_sizes(k)
     pid = np.repeat(np.arange(len(faces)), k)
     local = G.ragged_arange(k)
-    Q = P[face_offsets[faces][pid] + local]
+    Q = P[corners]
     nxt = G.next_in_rows(off)
     flip = np.bincount(pid, weights=U.cross2(Q, Q[nxt]), minlength=len(faces)) < 0
     # each outline counter-clockwise: a flipped face's corner j is its corner n-1-j
@@ -374,9 +374,7 @@ def _inset_rows(P: np.ndarray, off: np.ndarray, d: np.ndarray) -> np.ndarray:
     """The corners of counter-clockwise outlines (rows ``off`` of P) moved along their inward
     bisectors, corner c by d[c] (corners where the outline turns back on itself, whose bisector
     vanishes, stay)."""
-    nxt = G.next_in_rows(off)
-    prv = np.empty_like(nxt)
-    prv[nxt] = np.arange(len(nxt))
+    nxt, prv = G.next_in_rows(off), G.prev_in_rows(off)
 
     def left(e):
         e = e / np.maximum(U.norm(e), 1e-300)[:, None]
