@@ -109,16 +109,6 @@ class Tracer:
         self.tri_v0 = np.ascontiguousarray(tv[:, 0])  # first corners (plane tests)
         self.center = scene.center
         self.empty = self.tri_ids.size == 0
-        if not self.empty:
-            self._emb = rtcs.EmbreeScene(robust=True)
-            # indexed: each vertex is handed over once (the same float32 corners as the
-            # triangles' own, and embreex copies a vertex list about twice as fast)
-            used, idx = G.unique_small(scene.corner_verts[tris[self.tri_ids]], len(scene.vertices))
-            verts = (scene.vertices[used] - self.center).astype(np.float32)
-            TriangleMesh(self._emb, verts, idx.reshape(-1, 3).astype(np.int32))
-            # the first query builds the BVH: here, before any batch is split across threads
-            one = np.zeros((1, 3), np.float32)
-            self._emb.run(one, np.array([[0, 0, 1]], np.float32), output=1)
         self.n_queries = 0
         self.n_rays = 0
         self._count_lock = threading.Lock()
@@ -126,6 +116,34 @@ class Tracer:
         self._grid = None
         self._tri_unit = None
         self._across = None
+        self._emb = None
+        # Embree's scene and BVH are built beside the caller's next phase (the intersections
+        # need the triangles only); the first cast waits for them
+        self._emb_done = None if self.empty else U.parts_beside(self._build_embree, [None])
+
+    def _build_embree(self, _=None):
+        """Embree's scene over the triangles, its BVH built by a first query."""
+        sc = self.scene
+        tris = sc.triangles[0]
+        emb = rtcs.EmbreeScene(robust=True)
+        # indexed: each vertex is handed over once (the same float32 corners as the
+        # triangles' own, and embreex copies a vertex list about twice as fast)
+        used, idx = G.unique_small(sc.corner_verts[tris[self.tri_ids]], len(sc.vertices))
+        verts = (sc.vertices[used] - self.center).astype(np.float32)
+        TriangleMesh(emb, verts, idx.reshape(-1, 3).astype(np.int32))
+        # the first query builds the BVH: here, before any batch is split across threads
+        one = np.zeros((1, 3), np.float32)
+        emb.run(one, np.array([[0, 0, 1]], np.float32), output=1)
+        return emb
+
+    @property
+    def emb(self):
+        """Embree's scene (waits for its build)."""
+        if self._emb is None:
+            with self._lazy_lock:
+                if self._emb is None:
+                    self._emb = self._emb_done()[0]
+        return self._emb
 
     @property
     def across(self) -> np.ndarray:
@@ -253,7 +271,7 @@ class Tracer:
         o = (O - self.center).astype(np.float32)
         d = D.astype(np.float32)
         dist = np.minimum(tmax, 1e30).astype(np.float32)
-        r = self._emb.run(o, d, dists=dist, output=1)
+        r = self.emb.run(o, d, dists=dist, output=1)
         prim = r["primID"].astype(np.int64)
         hit = prim >= 0
         tri = np.full(len(O), -1, dtype=np.int64)
