@@ -190,7 +190,6 @@ def _pieces(scene: Scene, lights: list, eps: float, timer, validate_nodes: bool 
         if len(lights) > 1:
             areas = region_areas(scene, regions, verts, arr)
             shared = _shared_edges(scene, regions, verts, arr, areas)
-            near_ends = _ends_near_segments(shared, sf, q0, q1, kept, member, len(segs.face), eps)
         if len(lights) == 1:
             # the pairs are made while the regions seen edge-on are voted on beside them
             lit[:, 0], n_fast, n_cell = classify(
@@ -200,7 +199,7 @@ def _pieces(scene: Scene, lights: list, eps: float, timer, validate_nodes: bool 
             def step(k):  # each step's flags are its own: the steps run side by side
                 timer.report("classify", k, len(lights))
                 return _classify_step(scene, lights[k], eps, tracer, regions, verts, arr,
-                                      sides_l[k], segs_l[k], shared, on_light[k], near_ends[k], joined[k])
+                                      sides_l[k], segs_l[k], shared, on_light[k], joined[k])
 
             for k, (lit_k, nf, nc) in enumerate(U.parallel_map(step, range(len(lights)))):
                 lit[:, k] = lit_k
@@ -298,24 +297,12 @@ def _shared_edges(scene, regions, verts, arr, areas) -> _Shared:
                    np.r_[p, q][first])
 
 
-def _ends_near_segments(shared: _Shared, sf, q0, q1, kept, member, n_union: int, eps: float) -> list:
-    """For each light, whether each end of the overlay's shared edges (``shared.end_face``,
-    ``end_xy``) lies within 2 x the merge tolerance of one of that light's segments: the pairs
-    (end, segment) of the union's 2-D segments (sf, q0, q1; ``kept``: their union index) found
-    once (:func:`arrangement.points_near_segments`), then read per light (``member``: its
-    segments' union indices). Each pair's distance is its own, so these are the flags a search
-    among one light's segments gives."""
-    tol = 2 * Tolerances(eps).merge_points
-    p, j, _ = points_near_segments(shared.end_face, shared.end_xy, sf, q0, q1, tol)
-    row = kept[j]
-    out = []
-    for m in member:
-        mine = np.zeros(n_union, bool)
-        mine[m] = True
-        near = np.zeros(len(shared.end_face), bool)
-        near[p[mine[row]]] = True
-        out.append(near)
-    return out
+def _near_segments(face, xy, sf, q0, q1, tol) -> np.ndarray:
+    """Whether each point (face, xy) lies within ``tol`` of one of the segments (sf, q0, q1) of
+    its face (:func:`arrangement.points_near_segments`)."""
+    near = np.zeros(len(face), bool)
+    near[points_near_segments(face, xy, sf, q0, q1, tol)[0]] = True
+    return near
 
 
 def _sub_edges_per_light(src, kept, member, n_union, n_faces, verts) -> list:
@@ -338,7 +325,7 @@ def _sub_edges_per_light(src, kept, member, n_union, n_faces, verts) -> list:
 
 
 def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, shared: _Shared,
-                   on_keys, near_ends, joined=None):
+                   on_keys, joined=None):
     """Lit flags of the overlay's pieces under one light of several, classifying each of the
     light's own cells once. The state changes only across the light's segments, so:
     - a face that receives none of them is classified once, as a whole;
@@ -363,9 +350,14 @@ def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, 
     on = G.in_sorted(shared.key, on_keys)  # on_keys: sorted (np.unique)
     # a folded piece may straddle a segment: it joins no cell, and is classified on its own
     cand = np.flatnonzero(own_mask[shared.ra] & ~on & ~shared.folded[shared.ra] & ~shared.folded[shared.rb])
-    # the ends of those edges near a segment (near_ends: every end's flag under this light)
+    # the ends of those edges (each once) near a segment
     ea, eb = shared.end_id[0, cand], shared.end_id[1, cand]
-    near = near_ends[ea] | near_ends[eb]
+    used = np.zeros(len(shared.end_face), bool)
+    used[ea] = used[eb] = True
+    pts = np.flatnonzero(used)
+    near_v = np.zeros(len(used), bool)
+    near_v[pts] = _near_segments(shared.end_face[pts], shared.end_xy[pts], sf, q0, q1, tol)
+    near = near_v[ea] | near_v[eb]
     link = cand[~near]
     lab = G.components(len(regions.face), shared.ra[link], shared.rb[link])
     own = np.flatnonzero(own_mask)
