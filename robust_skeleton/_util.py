@@ -106,13 +106,16 @@ GRID_M = np.int64(1 << 20)  # cell coordinate range per axis in packed 3-D grid 
 
 
 def box_grid(
-    lo: np.ndarray, hi: np.ndarray, per_item: int = 24
+    lo: np.ndarray, hi: np.ndarray, per_item: int = 6
 ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
     """A uniform 3-D grid for axis-aligned boxes (lo, hi): each box's first and last cell index
     per axis (il, ih, inclusive), the cell size and the grid's base corner. The cell starts at
-    twice the median box extent and grows until about ``per_item`` cells per box suffice."""
+    4x the median box extent and grows until about ``per_item`` cells per box suffice (the
+    triangle pairs' sweep in each cell is cheaper than more cells: bench/scenes.py's room, big
+    walls over fine bunnies, 0.60 -> 0.37 s with 24 cells per box and 2x at first; the others
+    the same or a little faster)."""
     ext = np.max(hi - lo, axis=1)
-    h = max(2.0 * float(np.median(ext)), 1e-300)
+    h = max(4.0 * float(np.median(ext)), 1e-300)
     budget = per_item * len(lo) + 1000
     base = lo.min(0)
     for _ in range(40):
