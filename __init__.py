@@ -24,6 +24,15 @@ def register():
 
     ui.register_properties()
     _cli_handle = bpy.utils.register_cli_command("exact_shadows", cli.execute)
+    # the scene kept for the next run (operators.job.scene_of) goes with the file it came from
+    bpy.app.handlers.load_pre.append(bpy.app.handlers.persistent(_forget_scene))
+
+
+def _forget_scene(*_args):
+    """On loading a file: drop the scene kept for the next run (operators.job.scene_of)."""
+    from .operators import job
+
+    job.forget_scene()
 
 
 def unregister():
@@ -35,6 +44,9 @@ def unregister():
     if _cli_handle is not None:
         bpy.utils.unregister_cli_command(_cli_handle)
         _cli_handle = None
+    if _forget_scene in bpy.app.handlers.load_pre:
+        bpy.app.handlers.load_pre.remove(_forget_scene)
+    _forget_scene()
     ui.unregister_properties()
     for cls in reversed(_classes()):
         bpy.utils.unregister_class(cls)

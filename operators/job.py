@@ -4,6 +4,8 @@ succeeded, so an error leaves the scene as it was."""
 
 from __future__ import annotations
 
+import hashlib
+import threading
 import time
 from dataclasses import dataclass
 
@@ -140,10 +142,40 @@ def read_checked(context, opts, progress=print):
     return concat(items)
 
 
+_LAST_SCENE: list = []  # [(key, Scene)]: the scene of the last run
+_LAST_LOCK = threading.Lock()
+
+
+def scene_of(V: np.ndarray, off: np.ndarray, cv: np.ndarray) -> Scene:
+    """The core's Scene of these arrays, the last run's when they are the same (by content):
+    its light-independent work (welding, topology, Embree's BVH, the intersections) is then
+    done already, so moving the light and running again skips it. One scene is kept, until
+    other geometry is read or another file is opened (:func:`forget_scene`)."""
+    h = hashlib.blake2b(digest_size=20)
+    for a in (V, off, cv):
+        a = np.ascontiguousarray(a)
+        h.update(f"{a.dtype.str}{a.shape}".encode())
+        h.update(a.view(np.uint8).reshape(-1))
+    key = h.digest()
+    with _LAST_LOCK:
+        if _LAST_SCENE and _LAST_SCENE[0][0] == key:
+            return _LAST_SCENE[0][1]
+    scene = Scene(V, off, cv)
+    with _LAST_LOCK:
+        _LAST_SCENE[:] = [(key, scene)]
+    return scene
+
+
+def forget_scene(*_args) -> None:
+    """Drop the kept scene (its memory), e.g. when another file is opened."""
+    with _LAST_LOCK:
+        _LAST_SCENE.clear()
+
+
 def compute(prep: Prepared, progress=print, core_progress=None):
     """Run the core (no bpy: safe in a worker thread). ``core_progress`` may raise Cancelled."""
     try:
-        scene = Scene(prep.V, prep.off, prep.cv)
+        scene = scene_of(prep.V, prep.off, prep.cv)
         progress(f"computing: {scene.n_faces} faces")
         eps = prep.opts.eps if prep.opts.eps > 0 else None
         res = compute_shadows(scene, prep.light, eps=eps, progress=core_progress)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import bpy
 import numpy as np
 
-from ..robust_skeleton import Scene, Sun, study_times, sun_direction, sun_study
+from ..robust_skeleton import Sun, study_times, sun_direction, sun_study
 from ..robust_skeleton.reports import (
     Receiver,
     step_labels,
@@ -25,7 +25,7 @@ from ..robust_skeleton.reports import (
     write_report_csv,
 )
 from .adapter import JobError, write_results
-from .job import _locate, _unique_name, check_options, place_results, read_checked
+from .job import _locate, _unique_name, check_options, place_results, read_checked, scene_of
 
 
 @dataclass
@@ -144,7 +144,7 @@ def prepare_study(context, opts: StudyOptions, progress=print) -> StudyPrepared:
 def compute_study(prep: StudyPrepared, progress=print, core_progress=None):
     """Run the core (no bpy: safe in a worker thread). ``core_progress`` may raise Cancelled."""
     try:
-        scene = Scene(prep.V, prep.off, prep.cv)
+        scene = scene_of(prep.V, prep.off, prep.cv)
         progress(f"computing: {scene.n_faces} faces, {len(prep.suns)} suns")
         eps = prep.opts.eps if prep.opts.eps > 0 else None
         return sun_study(scene, prep.suns, prep.hours, eps=eps, progress=core_progress)

@@ -316,6 +316,40 @@ def test_cancel_leaves_scene_unchanged_and_invoke_in_background(ext):
     assert "lit" in st.last_summary
 
 
+def test_second_run_on_the_same_geometry_reuses_the_scene(ext):
+    """Moving the light and running again reuses the first run's Scene (operators.job.scene_of):
+    its light-independent phases are skipped, and its result is a fresh Scene's exactly; other
+    geometry, or opening a file, makes a new one."""
+    build_scene()
+    job = sys.modules["bl_ext.user_default.exact_shadows.operators.job"]
+    job.forget_scene()
+
+    lights = []
+
+    def run():
+        prep = job.prepare(bpy.context, job.Options(light="Sun"), progress=lambda m: None)
+        lights.append(np.array(prep.light.direction))
+        return job.compute(prep, progress=lambda m: None)
+
+    assert "intersections" in run().stats["seconds"]
+    bpy.data.objects["Sun"].rotation_euler[0] += 0.2
+    bpy.context.view_layer.update()
+    again = run()
+    assert np.abs(lights[1] - lights[0]).max() > 0.05  # the light moved
+    assert not {"setup", "intersections"} & set(again.stats["seconds"])
+    job.forget_scene()
+    new = run()
+    assert "intersections" in new.stats["seconds"]
+    for name in ("vertices", "face_offsets", "corner_verts", "lit", "source_face"):
+        assert np.array_equal(getattr(again, name), getattr(new, name)), name
+    bpy.data.objects["Cube"].location.x += 0.25  # other geometry
+    bpy.context.view_layer.update()
+    assert "intersections" in run().stats["seconds"]
+    assert "intersections" not in run().stats["seconds"]
+    fresh()  # opening a file (here the empty home file) forgets the kept scene
+    assert not job._LAST_SCENE
+
+
 def test_panel_and_preferences_registered(ext):
     assert hasattr(bpy.types, "EXACT_SHADOWS_PT_panel")
     pt = bpy.types.EXACT_SHADOWS_PT_panel
