@@ -3,7 +3,9 @@
 Usage: python bench/bench.py [--profile] [scene[:light] ...]
 (scenes: bunny_field forest city room bunny_field2 bunny_field4; light: sun, point, study)
 Prints faces, silhouette edges, nodes, arcs, output faces, seconds per phase, total, peak memory,
-and the floor: Embree building its BVH and casting one shadow ray per input face; then a table of
+the floor: Embree building its BVH and casting one shadow ray per input face, and the re-run: the
+light moved a little (the sun by about 1.5 degrees, a lamp by 2% of the scene) and run again on
+the same Scene, as the Blender adapter does for unchanged geometry; then a table of
 what came out (faces, lit faces and area, a hash of the result arrays, and one of the polygons
 that no renumbering of vertices changes) to compare code versions.
 With --profile, each row runs on one thread under cProfile (which sees its own thread only) and
@@ -28,6 +30,7 @@ sys.path.insert(0, os.path.join(HERE, ".."))
 sys.path.insert(0, HERE)
 
 SUN = (0.4, 0.3, -1.0)
+SUN_MOVED = (0.38, 0.32, -1.0)  # the re-run's sun: about 1.5 degrees off
 
 
 
@@ -73,13 +76,15 @@ def one(name: str, light: str, profile: bool = False) -> dict:
     V, off, cv = getattr(scenes, name)()
     sc = Scene(V, off, cv)
     if light == "sun":
-        L = Sun(SUN)
+        L, L2 = Sun(SUN), Sun(SUN_MOVED)
     else:
         lo, hi = sc.bbox
         c = (lo + hi) / 2
         # above the field / bunnies; inside the room: under the ceiling, off-centre
         z = c[2] + 0.8 * (hi[2] - lo[2]) if name != "room" else 2.6
-        L = PointLight((c[0] + 0.13 * (hi[0] - lo[0]), c[1] + 0.07 * (hi[1] - lo[1]), z))
+        p = (c[0] + 0.13 * (hi[0] - lo[0]), c[1] + 0.07 * (hi[1] - lo[1]), z)
+        L = PointLight(p)
+        L2 = PointLight((p[0] + 0.02 * (hi[0] - lo[0]), p[1] - 0.02 * (hi[1] - lo[1]), p[2]))
     prof = None
     if profile:
         import cProfile
@@ -108,12 +113,17 @@ def one(name: str, light: str, profile: bool = False) -> dict:
     h = hashlib.sha1()
     for arr in (res.face_offsets, res.corner_verts, res.lit, res.source_face, res.vertices):
         h.update(np.ascontiguousarray(arr).tobytes())
+    # moving the light and running again on the same Scene (what the Blender adapter does for
+    # unchanged geometry): the light-independent work is done already
+    t2 = time.perf_counter()
+    compute_shadows(sc, L2)
+    rerun = time.perf_counter() - t2
     return dict(
         lit_faces=int(res.lit.sum()), lit_area=float(A[res.lit].sum()), area=float(A.sum()),
         digest=h.hexdigest()[:12],
         polygons=polygons,
         scene=name, light=light, faces=sc.n_faces, sil=st["silhouette_edges"], nodes=st["nodes"],
-        arcs=st["arcs"], out=st["faces_out"], phases=st["seconds"], total=total,
+        arcs=st["arcs"], out=st["faces_out"], phases=st["seconds"], total=total, rerun=rerun,
         peak_mb=peak_mb, floor=floor,
         single_ray=st.get("single_ray_regions", 0), by_cell=st.get("cell_regions", 0), rays=st.get("rays", 0),
         profile=_profile_rows(prof) if prof is not None else None,
@@ -189,13 +199,13 @@ def main(argv):
               "check", "output"]
     if rows:
         print("| scene | light | faces | silh. edges | nodes | arcs | faces out | "
-              + " | ".join(phases) + " | total s | peak MB | Embree floor s | ratio |")
-        print("|" + "---|" * (11 + len(phases)))
+              + " | ".join(phases) + " | total s | peak MB | Embree floor s | ratio | re-run s |")
+        print("|" + "---|" * (12 + len(phases)))
     for r in rows:
         ph = " | ".join(f"{r['phases'].get(p, 0):.2f}" for p in phases)
         print(f"| {r['scene']} | {r['light']} | {r['faces']} | {r['sil']} | {r['nodes']} | {r['arcs']} | "
               f"{r['out']} | {ph} | {r['total']:.2f} | {r['peak_mb']:.0f} | {r['floor']:.3f} | "
-              f"{r['total'] / r['floor']:.0f}x |")
+              f"{r['total'] / r['floor']:.0f}x | {r['rerun']:.2f} |")
     # what came out, to compare runs of different code: counts, lit area, a hash of the arrays
     if rows:
         print("\n| scene | light | faces out | lit faces | lit area | total area | output digest | "
