@@ -401,9 +401,12 @@ def build_skeleton(
             scene, light, eps, tracer, sil, occ, node_edge, node_t)
     # faces seen edge-on: their boundaries are the light rays through the points where
     # silhouette edges cross their planes (the light + E + E candidates with one of their edges)
-    eo = _edge_on_segments(scene, light, eps, iel, sil, ce, ct, c_other, (arc_edge, t0, t1, back_face < 0))
+    # (independent of the merged crossings below: made beside them)
+    eo_done = U.parts_beside(lambda _: _edge_on_segments(scene, light, eps, iel, sil, ce, ct, c_other,
+                                                         (arc_edge, t0, t1, back_face < 0)), [None])
     mg = _merged_crossings(scene, light, eps, tracer, iel, sil, occ, node_edge, node_t, node_point,
                            (ce, ct, c_other), arc_nodes, back_face < 0)
+    eo = eo_done()[0]
     # i-edges always block: they are boundaries on both of their faces (seed 6.2.2)
     segs = Segments(
         np.concatenate([seg.face, mg.face, eo.face, iel.edge_faces[:, 0], iel.edge_faces[:, 1]]),
