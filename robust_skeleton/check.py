@@ -38,10 +38,11 @@ def restore_missing(scene, lights, eps, tracer, regions: Regions, lit_r, verts, 
                     np.concatenate([regions.cycle, add.cycle])), np.concatenate([lit_r, lit_add]))
 
 
-def area_check(scene: Scene, regions: Regions, verts, arr) -> np.ndarray:
+def area_check(scene: Scene, regions: Regions, verts, arr, areas=None) -> np.ndarray:
     """Faces whose pieces do not add up to the face's area within what moving points by eps can
-    change (eps x perimeter): the split lost or doubled some of them."""
-    a_reg = region_areas(scene, regions, verts, arr)
+    change (eps x perimeter): the split lost or doubled some of them. ``areas``: the pieces'
+    areas (:func:`regions.region_areas`), if known."""
+    a_reg = region_areas(scene, regions, verts, arr) if areas is None else areas
     got = np.bincount(regions.face, weights=a_reg, minlength=scene.n_faces)
     c2 = arr.c2d
     cn = scene.corner_next

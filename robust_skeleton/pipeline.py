@@ -211,12 +211,14 @@ def _pieces(scene: Scene, lights: list, eps: float, timer, validate_nodes: bool 
     with timer("check"):
         # the invariant: the pieces of every face cover it; a face that fails is split again by a
         # fallback that cannot lose area (the lines of its segments, cut with manifold3d)
-        bad = area_check(scene, regions, verts, arr)
+        areas = region_areas(scene, regions, verts, arr)
+        bad = area_check(scene, regions, verts, arr, areas)
         if bad.size:
             regions, lit, verts = fallback(scene, lights, eps, tracer, arr, regions, lit, verts,
                                            bad, sf, q0, q1)
+            areas = None
     with timer("output"):
-        regions, lit = drop_repeats(regions, lit, scene, verts, arr)
+        regions, lit = drop_repeats(regions, lit, scene, verts, arr, areas)
     counts.update(
         boundary_segments=int(len(sf)),
         split_faces=int(len(np.unique(sf))),

@@ -476,15 +476,17 @@ def region_areas(scene: Scene, regions: Regions, verts, arr) -> np.ndarray:
     return 0.5 * np.abs(np.bincount(ridx, weights=U.cross2(xy, xy[nxt]), minlength=len(n)))
 
 
-def drop_repeats(regions: Regions, lit_r, scene, verts, arr):
+def drop_repeats(regions: Regions, lit_r, scene, verts, arr, areas=None):
     """Output polygons never repeat a vertex in a row (triangulating a loop that touches itself
     can make a zero-area triangle (v, v, w)); pieces left with fewer than 3 corners or with no
     area (a triangle of three points in line) are dropped, unless they are all their face has (a
-    degenerate input face passes through unchanged)."""
+    degenerate input face passes through unchanged). ``areas``: the pieces' areas, if known."""
     n = np.diff(regions.offsets)
     rid = np.repeat(np.arange(len(n)), n)
     rep = regions.vids == regions.vids[G.next_in_rows(regions.offsets)]
-    flat = region_areas(scene, regions, verts, arr) <= Tolerances(arr.eps).flat_area
+    if areas is None:
+        areas = region_areas(scene, regions, verts, arr)
+    flat = areas <= Tolerances(arr.eps).flat_area
     if not (rep.any() or flat.any()):
         return regions, lit_r
     n2 = n - np.bincount(rid[rep], minlength=len(n))
