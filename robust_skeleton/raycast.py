@@ -117,6 +117,7 @@ class Tracer:
         self._tri_unit = None
         self._across = None
         self._emb = None
+        self._emb_lock = threading.Lock()  # its own: the grid's build holds the lazy lock long
         # Embree's scene and BVH are built beside the caller's next phase (the intersections
         # need the triangles only); the first cast waits for them
         self._emb_done = None if self.empty else U.parts_beside(self._build_embree, [None])
@@ -140,7 +141,7 @@ class Tracer:
     def emb(self):
         """Embree's scene (waits for its build)."""
         if self._emb is None:
-            with self._lazy_lock:
+            with self._emb_lock:
                 if self._emb is None:
                     self._emb = self._emb_done()[0]
         return self._emb
