@@ -10,7 +10,7 @@ from . import _util as U
 from . import grouping as G
 from .arrangement import Vertices
 from .classify import classify_regions
-from .regions import Regions, region_areas
+from .regions import Regions
 from .scene import Scene
 from .tolerances import Tolerances
 
@@ -38,12 +38,11 @@ def restore_missing(scene, lights, eps, tracer, regions: Regions, lit_r, verts, 
                     np.concatenate([regions.cycle, add.cycle])), np.concatenate([lit_r, lit_add]))
 
 
-def area_check(scene: Scene, regions: Regions, verts, arr, areas=None) -> np.ndarray:
+def area_check(scene: Scene, regions: Regions, arr, areas: np.ndarray) -> np.ndarray:
     """Faces whose pieces do not add up to the face's area within what moving points by eps can
     change (eps x perimeter): the split lost or doubled some of them. ``areas``: the pieces'
-    areas (:func:`regions.region_areas`), if known."""
-    a_reg = region_areas(scene, regions, verts, arr) if areas is None else areas
-    got = np.bincount(regions.face, weights=a_reg, minlength=scene.n_faces)
+    areas (:func:`regions.region_areas`)."""
+    got = np.bincount(regions.face, weights=areas, minlength=scene.n_faces)
     c2 = arr.c2d
     cn = scene.corner_next
     cf, nf = scene.corner_face, scene.n_faces

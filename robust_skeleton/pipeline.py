@@ -212,7 +212,7 @@ def _pieces(scene: Scene, lights: list, eps: float, timer, validate_nodes: bool 
         # the invariant: the pieces of every face cover it; a face that fails is split again by a
         # fallback that cannot lose area (the lines of its segments, cut with manifold3d)
         areas = region_areas(scene, regions, verts, arr)
-        bad = area_check(scene, regions, verts, arr, areas)
+        bad = area_check(scene, regions, arr, areas)
         if bad.size:
             regions, lit, verts = fallback(scene, lights, eps, tracer, arr, regions, lit, verts,
                                            bad, sf, q0, q1)

@@ -96,7 +96,7 @@ class Tracer:
     def __init__(self, scene: Scene, eps: float):
         self.scene = scene
         self.eps = float(eps)
-        tris, tface, treal = scene.triangles
+        _, tface, treal = scene.triangles
         tv = scene.tri_vertices
         # unnormalised triangle normals (two edges crossed), kept for the float64 decisions
         self.tri_n = U.cross(tv[:, 1] - tv[:, 0], tv[:, 2] - tv[:, 0])
