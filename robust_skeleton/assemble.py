@@ -85,9 +85,8 @@ def assemble(scene: Scene, light, regions: Regions, lit_r, verts: Vertices, sk, 
         )
     n_weight_errors = 0
     if ii.size:
-        pos3 = np.add.reduceat(
-            V[scene.corner_verts[wc]] * ww[:, None], woff[:-1], axis=0
-        )[ii]
+        # each interior point from its own weights only (its face's corners, in order)
+        pos3 = np.add.reduceat(V[scene.corner_verts[cc]] * w[:, None], G.offsets_from_sizes(k)[:-1], axis=0)
         # self-check: the weights must put each interior point where the split found it (its
         # 2-D point on the face's plane); where they do not, the point keeps its plane position
         o, ax, ay = scene.face_frame
@@ -120,19 +119,23 @@ def boundary_edges(offs: np.ndarray, cv: np.ndarray, n_verts: int, lit: np.ndarr
     nxt = G.next_in_rows(offs)
     a, b = cv, cv[nxt]
     lo, hi = np.minimum(a, b), np.maximum(a, b)
-    litc = np.repeat(lit, sizes, axis=0)
     key = lo.astype(np.int64) * (n_verts + 1) + hi
     o2 = np.argsort(key, kind="stable")
     ks = key[o2]
-    ls = litc[o2]
     grp = np.r_[True, ks[1:] != ks[:-1]]
     if not ks.size:
         return np.zeros((0, 2), np.int64)
+    # each face's flags as one code (a row of flags: its bits, in words of 64 steps), per corner
+    flags = np.asarray(lit, bool).reshape(len(sizes), -1)
+    codes = [np.packbits(flags[:, j:j + 64], axis=1, bitorder="little") for j in range(0, flags.shape[1], 64)]
+    codes = [np.pad(c, ((0, 0), (0, 8 - c.shape[1]))).view(np.uint64)[:, 0] for c in codes]
     # the copies of an edge are consecutive: lit in one and shadowed in another, at some step
+    # (their faces' codes differ)
     starts = np.flatnonzero(grp)
-    anyl = np.logical_or.reduceat(ls, starts, axis=0)
-    alll = np.logical_and.reduceat(ls, starts, axis=0)
-    mixed = (anyl & ~alll).reshape(len(starts), -1).any(axis=1)
+    mixed = np.zeros(len(starts), bool)
+    for c in codes:
+        cs = np.repeat(c, sizes)[o2]
+        mixed |= np.minimum.reduceat(cs, starts) != np.maximum.reduceat(cs, starts)
     ku = ks[grp][mixed]
     return np.stack([ku // (n_verts + 1), ku % (n_verts + 1)], axis=1)
 
