@@ -1120,10 +1120,12 @@ def test_the_edge_on_regions_vote_beside_the_rest_with_the_same_flags(monkeypatc
     assert "exact-shadows-beside" in seen
 
 
-@pytest.mark.parametrize("steps", [0, 1, 5])
+@pytest.mark.parametrize("steps", [0, 1, 5, 64, 65, 130])
 def test_boundary_edges_are_the_edges_whose_faces_differ(steps):
     """boundary_edges against a dictionary of every edge's faces: an edge is a boundary where
-    two of its faces differ in a flag (one flag per face, or a row of flags per face)."""
+    two of its faces differ in a flag (one flag per face, or a row of flags per face; with many
+    steps, rows drawn from a few patterns, some with one flag changed past the 64th step, where
+    the flags' packed words meet)."""
     from robust_skeleton.assemble import boundary_edges
 
     rng = np.random.default_rng(7 + steps)
@@ -1132,6 +1134,11 @@ def test_boundary_edges_are_the_edges_whose_faces_differ(steps):
     offs = np.r_[0, np.cumsum(sizes)]
     cv = np.concatenate([rng.choice(n_verts, k, replace=False) for k in sizes])
     lit = rng.random((300, steps) if steps else 300) < 0.5
+    if steps > 5:
+        lit = (rng.random((3, steps)) < 0.5)[rng.integers(0, 3, 300)]
+        flip = rng.random(300) < 0.2
+        col = rng.integers(min(63, steps - 1), steps, 300)
+        lit[flip, col[flip]] ^= True
     faces = {}
     for f in range(300):
         ring = cv[offs[f]:offs[f + 1]]
