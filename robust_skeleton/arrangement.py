@@ -492,7 +492,7 @@ class Arrangement:
         d0 = all_t * elen[all_e]
         d1 = (1.0 - all_t) * elen[all_e]
         all_t = np.where((d0 <= eps) & (d0 <= d1), 0.0, np.where(d1 <= eps, 1.0, all_t))
-        o = np.lexsort((all_t, all_e))
+        o = G.lexsort2(all_t, all_e)
         all_e, all_t = all_e[o], all_t[o]
         brk = np.r_[True, (all_e[1:] != all_e[:-1]) | ((all_t[1:] - all_t[:-1]) * elen[all_e[1:]] > eps)
                     | ((all_t[1:] == 1.0) & (all_t[:-1] != 1.0))]
@@ -551,7 +551,7 @@ class Arrangement:
         parameter, output point id): consecutive points along each item, inside the face and not
         along its boundary."""
         sc = self.scene
-        o2 = np.lexsort((c_t, c_item))
+        o2 = G.lexsort2(c_t, c_item)
         ci_, cp_, cf_ = c_item[o2], c_pid[o2], c_face[o2]
         same = ci_[1:] == ci_[:-1]
         su, sv = cp_[:-1][same], cp_[1:][same]

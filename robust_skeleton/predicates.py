@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _util as U
+from . import grouping as G
 
 # a conservative bound of the relative rounding error of the few float64 operations below
 _GAMMA = 16 * np.finfo(np.float64).eps
@@ -191,7 +192,7 @@ def slices_cover(
     covered = np.zeros(n_groups, dtype=bool)
     if g.size == 0:
         return covered
-    o = np.lexsort((s2, g))
+    o = G.lexsort2(s2, g)
     g, s2, e2 = g[o], s2[o], e2[o]
     first = np.r_[True, g[1:] != g[:-1]]
     off = g * 10.0
@@ -221,7 +222,7 @@ def widest_gap(group: np.ndarray, start: np.ndarray, width: np.ndarray, n_groups
     out = np.full(n_groups, np.nan)
     if len(group) == 0:
         return out
-    o = np.lexsort((s, group))
+    o = G.lexsort2(s, group)
     g, s, e = group[o], s[o], e[o]
     first = np.r_[True, g[1:] != g[:-1]]
     last = np.r_[g[1:] != g[:-1], True]

@@ -136,7 +136,7 @@ def _join_collinear(scene: Scene, segs: Segments, eps: float) -> tuple[np.ndarra
     ka = np.round(np.arctan2(u[:, 1], u[:, 0]) * 1e7).astype(np.int64)  # |ka| <= pi x 1e7 < 2**25
     c = q0[:, 0] * u[:, 1] - q0[:, 1] * u[:, 0]
     fk = f.astype(np.int64) << np.int64(26) | (ka + (1 << 25))  # (face, direction): one sort key
-    oc = np.lexsort((c, fk))
+    oc = G.lexsort2(c, fk)
     fo, cs = fk[oc], c[oc]
     cut = np.r_[True, (fo[1:] != fo[:-1]) | (cs[1:] - cs[:-1] > 1e3 * tol)]
     kc = np.empty(n, np.int64)
