@@ -86,7 +86,8 @@ def assemble(scene: Scene, light, regions: Regions, lit_r, verts: Vertices, sk, 
     n_weight_errors = 0
     if ii.size:
         # each interior point from its own weights only (its face's corners, in order)
-        pos3 = np.add.reduceat(V[scene.corner_verts[cc]] * w[:, None], G.offsets_from_sizes(k)[:-1], axis=0)
+        wV = G.take_rows(V, scene.corner_verts[cc]) * w[:, None]
+        pos3 = np.add.reduceat(wV, G.offsets_from_sizes(k)[:-1], axis=0)
         # self-check: the weights must put each interior point where the split found it (its
         # 2-D point on the face's plane); where they do not, the point keeps its plane position
         o, ax, ay = scene.face_frame
@@ -125,10 +126,9 @@ def boundary_edges(offs: np.ndarray, cv: np.ndarray, n_verts: int, lit: np.ndarr
     grp = np.r_[True, ks[1:] != ks[:-1]]
     if not ks.size:
         return np.zeros((0, 2), np.int64)
-    # each face's flags as one code (a row of flags: its bits, in words of 64 steps), per corner
-    flags = np.asarray(lit, bool).reshape(len(sizes), -1)
-    codes = [np.packbits(flags[:, j:j + 64], axis=1, bitorder="little") for j in range(0, flags.shape[1], 64)]
-    codes = [np.pad(c, ((0, 0), (0, 8 - c.shape[1]))).view(np.uint64)[:, 0] for c in codes]
+    # each face's flags as one code (its bits, in words of 64 steps)
+    bits = np.packbits(np.asarray(lit, bool).reshape(len(sizes), -1), axis=1, bitorder="little")
+    codes = np.pad(bits, ((0, 0), (0, -bits.shape[1] % 8))).view(np.uint64).T
     # the copies of an edge are consecutive: lit in one and shadowed in another, at some step
     # (their faces' codes differ)
     starts = np.flatnonzero(grp)
