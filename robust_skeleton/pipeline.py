@@ -196,10 +196,20 @@ def _pieces(scene: Scene, lights: list, eps: float, timer, validate_nodes: bool 
                 scene, lights[0], eps, tracer, regions, verts, arr,
                 lambda: region_neighbours(scene, eps, sides_l[0], segs_l[0], regions, verts))
         else:
+            # each step's segments among the union's (as the split saw them), and every edge
+            # end near one of the union's segments, once: a step's ends near its own segments
+            # are those near one of its rows (the pairs are each a distance test of their own)
+            at_kept = np.full(len(segs.face), -1)
+            at_kept[kept] = np.arange(len(kept))
+            rows = [r[r >= 0] for r in (at_kept[m] for m in member)]
+            shared.near_end, shared.near_seg, _ = points_near_segments(
+                shared.end_face, shared.end_xy, sf, q0, q1, 2 * Tolerances(eps).merge_points)
+            shared.seg_face = sf
+
             def step(k):  # each step's flags are its own: the steps run side by side
                 timer.report("classify", k, len(lights))
                 return _classify_step(scene, lights[k], eps, tracer, regions, verts, arr,
-                                      sides_l[k], segs_l[k], shared, on_light[k], joined[k])
+                                      sides_l[k], segs_l[k], shared, on_light[k], rows[k])
 
             for k, (lit_k, nf, nc) in enumerate(U.parallel_map(step, range(len(lights)))):
                 lit[:, k] = lit_k
@@ -252,6 +262,9 @@ class _Shared:
     end_id: np.ndarray = None  # (2, n) each shared edge's two ends (p, q) in end_face/end_xy
     end_face: np.ndarray = None  # the ends, each (face, vertex) once: their face
     end_xy: np.ndarray = None  # and their point in its frame
+    near_end: np.ndarray = None  # pairs (end, segment of the union) within 2 x the merge
+    near_seg: np.ndarray = None  # tolerance of each other (the union's 2-D segments, as split)
+    seg_face: np.ndarray = None  # the face of each of those segments
 
 
 def _shared_edges(scene, regions, verts, arr, areas) -> _Shared:
@@ -299,14 +312,6 @@ def _shared_edges(scene, regions, verts, arr, areas) -> _Shared:
                    np.r_[p, q][first])
 
 
-def _near_segments(face, xy, sf, q0, q1, tol) -> np.ndarray:
-    """Whether each point (face, xy) lies within ``tol`` of one of the segments (sf, q0, q1) of
-    its face (:func:`arrangement.points_near_segments`)."""
-    near = np.zeros(len(face), bool)
-    near[points_near_segments(face, xy, sf, q0, q1, tol)[0]] = True
-    return near
-
-
 def _sub_edges_per_light(src, kept, member, n_union, n_faces, verts) -> list:
     """For each light, the sorted keys of the arrangement's constraint sub-edges that lie on one
     of its segments. ``src``: sub-edges (face, u, v, index into the kept segments); ``kept``:
@@ -327,7 +332,7 @@ def _sub_edges_per_light(src, kept, member, n_union, n_faces, verts) -> list:
 
 
 def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, shared: _Shared,
-                   on_keys, joined=None):
+                   on_keys, rows):
     """Lit flags of the overlay's pieces under one light of several, classifying each of the
     light's own cells once. The state changes only across the light's segments, so:
     - a face that receives none of them is classified once, as a whole;
@@ -342,23 +347,22 @@ def _classify_step(scene, light, eps, tracer, regions, verts, arr, sides, segs, 
       that is not on the segment, through a chain of slivers if need be; across an edge on the
       segment only when all its edges are.
     Neighbour pairs for the classifier's cross-checks are the pieces' pairs, mapped to cells."""
-    # the faces with segments and the ends near them: from the pieces as the split joined them
-    # (the same points, fewer segments); the smooth edges from the pieces themselves
-    sf, q0, q1 = segments_2d(scene, segs if joined is None else joined, eps)
+    # the faces with segments and the ends near them: from the light's segments as the split
+    # joined them (the same points, fewer segments), its ``rows`` of the union's 2-D segments;
+    # the smooth edges from the pieces themselves
     has = np.zeros(scene.n_faces, bool)
-    has[sf] = True
+    has[shared.seg_face[rows]] = True
     own_mask = has[regions.face]
     tol = 2 * Tolerances(eps).merge_points
     on = G.in_sorted(shared.key, on_keys)  # on_keys: sorted (np.unique)
     # a folded piece may straddle a segment: it joins no cell, and is classified on its own
     cand = np.flatnonzero(own_mask[shared.ra] & ~on & ~shared.folded[shared.ra] & ~shared.folded[shared.rb])
-    # the ends of those edges (each once) near a segment
+    # the ends of those edges near one of the light's segments (2 x the merge tolerance)
     ea, eb = shared.end_id[0, cand], shared.end_id[1, cand]
-    used = np.zeros(len(shared.end_face), bool)
-    used[ea] = used[eb] = True
-    pts = np.flatnonzero(used)
-    near_v = np.zeros(len(used), bool)
-    near_v[pts] = _near_segments(shared.end_face[pts], shared.end_xy[pts], sf, q0, q1, tol)
+    mine = np.zeros(len(shared.seg_face), bool)
+    mine[rows] = True
+    near_v = np.zeros(len(shared.end_face), bool)
+    near_v[shared.near_end[mine[shared.near_seg]]] = True
     near = near_v[ea] | near_v[eb]
     link = cand[~near]
     lab = G.components(len(regions.face), shared.ra[link], shared.rb[link])
