@@ -120,9 +120,8 @@ def whole_face_pairs(scene, eps: float, smooth: np.ndarray, whole: np.ndarray):
     on it is the whole edge, so they pair up when the edge is longer than the two margins.
     Returns ``smooth`` without those edges (where the intervals are still to be looked at), the
     face pairs (a, b) that join, and the two faces of each edge left (a, b)."""
-    E, V = scene.edges, scene.vertices
     wid, f0, f1, e0, e1 = _two_faces(scene, smooth)
-    L = np.maximum(U.norm(V[E[e0, 1]] - V[E[e0, 0]]), U.norm(V[E[e1, 1]] - V[E[e1, 0]]))
+    L = np.maximum(scene.edge_lengths[e0], scene.edge_lengths[e1])
     direct = whole[f0] & whole[f1]
     fast = direct & (L > 2 * Tolerances(eps).merge_points)
     rest = smooth.copy()
@@ -144,10 +143,7 @@ def _two_faces(scene, smooth: np.ndarray):
 def manifold_edges(scene) -> np.ndarray:
     """Welded edges of exactly two faces' corners (light-independent: the superset of
     :func:`smooth_edges` under any light)."""
-    cw_all = scene.welded_edge[scene.corner_edge]
-    okc = cw_all >= 0
-    n_w = int(scene.welded_edge.max()) + 1 if len(scene.welded_edge) else 0
-    return np.bincount(cw_all[okc], minlength=n_w) == 2
+    return scene.two_face_welded_edges.copy()
 
 
 def smooth_edges(scene, eps: float, sides, segs) -> np.ndarray:
@@ -155,10 +151,9 @@ def smooth_edges(scene, eps: float, sides, segs) -> np.ndarray:
     :func:`region_neighbours`), and no boundary segment runs along it."""
     V = scene.vertices
     rep, pos, neg = sides
-    cw_all = scene.welded_edge[scene.corner_edge]
+    cw_all = scene.corner_welded_edge
     okc = cw_all >= 0
-    mult = np.bincount(cw_all[okc], minlength=len(pos))
-    smooth = (mult == 2) & (pos == 1) & (neg == 1)
+    smooth = scene.two_face_welded_edges & (pos == 1) & (neg == 1)
     # a segment running along a face edge over more than a point: a boundary there, which no
     # region edge shows. The segment may lie inside the edge, hold the edge (a segment along two
     # collinear edges of a face, at a T-vertex), or overlap one end of it.
@@ -175,7 +170,8 @@ def smooth_edges(scene, eps: float, sides, segs) -> np.ndarray:
         w = cw_all[c]
         keep = np.flatnonzero((w >= 0) & smooth[np.maximum(w, 0)])
         rs, c = rs[keep], c[keep]
-        a, b = V[scene.corner_verts[c]], V[scene.corner_verts[scene.corner_next[c]]]
+        a = G.take_rows(V, scene.corner_verts[c])
+        b = G.take_rows(V, scene.corner_verts[scene.corner_next[c]])
         s0, s1 = segs.p0[rs], segs.p1[rs]
         # boxes farther apart than m on an axis (with a margin for rounding): no point of one
         # lies within m of the other
@@ -213,7 +209,7 @@ def neighbours_on_edges(scene, eps: float, smooth: np.ndarray,
     """The pairs of :func:`region_neighbours` from the regions' edges on smooth welded edges
     (:func:`edge_intervals`): two regions of the two faces of such an edge whose intervals on it
     hold each other's middle, at least the merge tolerance inside."""
-    E, V = scene.edges, scene.vertices
+    E = scene.edges
     w, f, r, e, tu, tv = intervals
     if not len(w):
         z = np.zeros(0, np.int64)
@@ -221,7 +217,7 @@ def neighbours_on_edges(scene, eps: float, smooth: np.ndarray,
     flip = scene.weld[E[e, 0]] > scene.weld[E[e, 1]]
     tu, tv = np.where(flip, 1 - tu, tu), np.where(flip, 1 - tv, tv)
     lo, hi = np.minimum(tu, tv), np.maximum(tu, tv)
-    L = U.norm(V[E[e, 1]] - V[E[e, 0]])
+    L = scene.edge_lengths[e]
     margin = Tolerances(eps).merge_points / np.maximum(L, 1e-300)
     # the other face of each smooth welded edge
     wid, f0, f1, _, _ = _two_faces(scene, smooth)

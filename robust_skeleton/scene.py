@@ -189,6 +189,12 @@ class Scene:
         return self._edge_data[1]
 
     @cached_property
+    def edge_lengths(self) -> np.ndarray:
+        """Length of each edge of :attr:`edges`."""
+        E = self.edges
+        return U.norm(G.take_rows(self.vertices, E[:, 1]) - G.take_rows(self.vertices, E[:, 0]))
+
+    @cached_property
     def _edge_data(self):
         a = self.corner_verts
         b = self.corner_verts[self.corner_next]
@@ -238,6 +244,18 @@ class Scene:
         inv = inv.ravel()
         inv[lo == hi] = -1
         return inv
+
+    @cached_property
+    def corner_welded_edge(self) -> np.ndarray:
+        """Welded edge id of each corner's edge (-1 where it collapses when welded)."""
+        return self.welded_edge[self.corner_edge]
+
+    @cached_property
+    def two_face_welded_edges(self) -> np.ndarray:
+        """Per welded edge: exactly two corners (faces) lie on it."""
+        cw = self.corner_welded_edge
+        n_w = int(self.welded_edge.max()) + 1 if len(self.welded_edge) else 0
+        return np.bincount(cw[cw >= 0], minlength=n_w) == 2
 
     @cached_property
     def welded_edge_rep(self) -> np.ndarray:

@@ -745,7 +745,7 @@ def _edge_on_segments(scene: Scene, light, eps, iel: IElements, sil, ce, ct, oth
     if not eo.any() or len(ce) == 0:
         return empty
     # faces, seen edge-on, on each welded edge
-    cw = scene.welded_edge[scene.corner_edge]
+    cw = scene.corner_welded_edge
     cf = scene.corner_face
     m = (cw >= 0) & eo[cf]
     cw, cf = cw[m], cf[m]
