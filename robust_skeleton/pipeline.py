@@ -41,7 +41,7 @@ from .regions import (
 )
 from .result import ShadowResult
 from .scene import Scene
-from .skeleton import Segments, build_skeleton, edge_sides, join_collinear, node_blockers
+from .skeleton import Segments, build_skeleton, edge_sides, face_parts, join_collinear, node_blockers
 from .tolerances import Tolerances
 
 DEFAULT_EPS_RELATIVE = 1e-5
@@ -462,7 +462,14 @@ def _union(segs_l: list):
     face = np.concatenate([s.face for s in segs_l])
     p0 = np.concatenate([s.p0 for s in segs_l])
     p1 = np.concatenate([s.p1 for s in segs_l])
-    f, idx = G.first_of_equal_rows(np.c_[face, p0, p1])  # the union in first-seen order
+    # the union in first-seen order: equal rows have one face, so each part of the faces (side
+    # by side) finds its own; the firsts of all parts in order, each row's group among them
+    parts = face_parts(face)
+    found = U.parallel_map(lambda ix: G.first_of_equal_rows(np.c_[face[ix], p0[ix], p1[ix]]), parts)
+    f = np.sort(np.concatenate([ix[fi] for ix, (fi, _) in zip(parts, found, strict=True)]))
+    idx = np.empty(len(face), np.int64)
+    for ix, (fi, inv) in zip(parts, found, strict=True):  # one pass per part (a thread's)
+        idx[ix] = np.searchsorted(f, ix[fi])[inv]
     bounds = np.cumsum([0] + [len(s.face) for s in segs_l])
     member = [idx[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
     return Segments(face[f], p0[f], p1[f]), member

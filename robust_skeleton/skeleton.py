@@ -84,10 +84,10 @@ class Segments:
     p1: np.ndarray
 
 
-FACE_PART = 25_000  # per-face and per-segment work (_face_parts, the spill): items per part, at least
+FACE_PART = 25_000  # per-face and per-segment work (face_parts, the spill): items per part, at least
 
 
-def _face_parts(face: np.ndarray) -> list[np.ndarray]:
+def face_parts(face: np.ndarray) -> list[np.ndarray]:
     """The items split into a part per thread by face (every face's items in one part, each
     part in item order), for work that is per face: one part when there are few items."""
     k = U.n_threads() if len(face) >= 2 * FACE_PART else 1
@@ -107,7 +107,7 @@ def join_collinear(scene: Scene, segs: Segments, eps: float) -> Segments:
     with them. The classifier keeps the pieces (a piece a few eps long near a face's edge marks
     that edge as one a boundary runs along). A segment joined to none is returned as it was.
     Faces are independent: large inputs are joined in parts of faces side by side."""
-    parts = _face_parts(segs.face)
+    parts = face_parts(segs.face)
     if len(parts) == 1:
         return _join_collinear(scene, segs, eps)[1]
     out = U.parallel_map(lambda ix: _join_collinear(scene, Segments(segs.face[ix], segs.p0[ix], segs.p1[ix]),
@@ -416,7 +416,7 @@ def build_skeleton(
     # one copy of each: a face met at an edge or corner receives an arc both as a coincident
     # receiver and from the spill across that edge, the same projection twice
     # (equal rows have one face: parts of faces side by side, each part's firsts in order)
-    parts = _face_parts(segs.face)
+    parts = face_parts(segs.face)
     first = np.sort(np.concatenate(U.parallel_map(
         lambda ix: ix[G.first_of_equal_rows(np.c_[segs.face[ix], segs.p0[ix], segs.p1[ix]])[0]], parts)))
     segs = Segments(segs.face[first], segs.p0[first], segs.p1[first])
