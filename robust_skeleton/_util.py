@@ -61,7 +61,7 @@ def clip_segments_2d(p0: np.ndarray, p1: np.ndarray, lo: np.ndarray, hi: np.ndar
             alive &= ~flat | ((p0[:, ax] >= lo[:, ax]) & (p0[:, ax] <= hi[:, ax]))
             t0 = np.where(flat, t0, np.maximum(t0, np.minimum(a, b)))
             t1 = np.where(flat, t1, np.minimum(t1, np.maximum(a, b)))
-    alive &= (t0 <= t1) & np.all(lo <= hi, axis=1)  # an empty box (lo > hi) holds nothing
+    alive &= (t0 <= t1) & G.row_all(lo <= hi)  # an empty box (lo > hi) holds nothing
     return p0 + d * t0[:, None], p0 + d * t1[:, None], alive
 
 
@@ -76,7 +76,7 @@ def segment_cells_2d(
     """
     n = len(p0)
     d = p1 - p0
-    L = np.abs(d).max(axis=1)
+    L = G.row_max(np.abs(d))
     npieces = np.maximum(1, np.ceil(L / h).astype(np.int64))
     if len(npieces) and npieces.max() == 1:  # short segments (a split's sub-edges): one piece each
         seg, a, b = np.arange(n), p0, p1
@@ -114,14 +114,15 @@ def box_grid(
     triangle pairs' sweep in each cell is cheaper than more cells: bench/scenes.py's room, big
     walls over fine bunnies, 0.60 -> 0.37 s with 24 cells per box and 2x at first; the others
     the same or a little faster)."""
-    ext = np.max(hi - lo, axis=1)
+    ext = G.row_max(hi - lo)
     h = max(4.0 * float(np.median(ext)), 1e-300)
     budget = per_item * len(lo) + 1000
-    base = lo.min(0)
+    base = G.col_min(lo)
     for _ in range(40):
         il = np.floor((lo - base) / h).astype(np.int64)
         ih = np.floor((hi - base) / h).astype(np.int64)
-        cnt = np.prod(ih - il + 1, axis=1)
+        n3 = ih - il + 1
+        cnt = n3[:, 0] * n3[:, 1] * n3[:, 2]
         if cnt.sum() <= budget and ih.max() < GRID_M:
             break
         h *= 1.6
@@ -135,8 +136,8 @@ def level_cells(
     the first cell size is ``first`` times the median box extent, each next one ``ratio`` times
     larger, and each box goes to the first grid where it spans at most ``span`` cells per axis. Returns
     (item, packed cell key, cell size, base corner) per grid that holds boxes."""
-    ext = np.max(hi - lo, axis=1)
-    base = lo.min(0) if len(lo) else np.zeros(3)
+    ext = G.row_max(hi - lo)
+    base = G.col_min(lo) if len(lo) else np.zeros(3)
     h = max(first * float(np.median(ext)) if len(ext) else 1.0, 1e-300)
     top = float(np.max(hi - base)) if len(lo) else 0.0
     left = np.arange(len(lo))
@@ -144,7 +145,7 @@ def level_cells(
     while left.size:
         il = np.floor((lo[left] - base) / h).astype(np.int64)
         ih = np.floor((hi[left] - base) / h).astype(np.int64)
-        fit = (np.all(ih - il < span, axis=1) | (top / h < span)) & (top / h < GRID_M)
+        fit = (G.row_all(ih - il < span) | (top / h < span)) & (top / h < GRID_M)
         if fit.any():
             item, key = cells_of(il[fit], ih[fit])
             out.append((left[fit][item], key, h, base))

@@ -88,7 +88,7 @@ def _merge_close(face: np.ndarray, xy: np.ndarray, g: float) -> np.ndarray:
     B = np.int64(1 << 21)
     for ox, oy in ((0.0, 0.0), (0.5, 0.0), (0.0, 0.5), (0.5, 0.5)):
         q = np.floor(xy / g + [ox, oy]).astype(np.int64)
-        q -= q.min(0)
+        q -= G.col_min(q)
         if q.max() < B and face.max() < (1 << 20):
             k1 = (face * B + q[:, 0]) * B + q[:, 1]
             keys.append(np.unique(k1, return_inverse=True)[1].ravel())
@@ -274,7 +274,7 @@ class Arrangement:
         # (points beyond their face's clip box are outside it and stay apart: they join nothing)
         lo, hi = self.clip_boxes(faces)
         pf, pxy = pt_face[rest], pt_xy[rest]
-        near = np.flatnonzero(np.all((pxy >= lo[pf]) & (pxy <= hi[pf]), axis=1))
+        near = np.flatnonzero(G.row_all((pxy >= lo[pf]) & (pxy <= hi[pf])))
         lab = np.arange(len(rest))
         lab[near] = near[_merge_close(pf[near], pxy[near], Tolerances(eps).merge_points)]
         del pf, pxy, near
@@ -318,7 +318,7 @@ class Arrangement:
         keyg = np.stack([gface, lo_, hi_], axis=1)
         order = np.lexsort((gcon, hi_, lo_, gface))
         keyg = keyg[order]
-        firstg = np.r_[True, np.any(keyg[1:] != keyg[:-1], axis=1)]
+        firstg = np.r_[True, G.row_any(keyg[1:] != keyg[:-1])]
         sel = order[firstg]
         graph = Graph(gface[sel], lo_[sel], hi_[sel], gcon[sel])
         if sources:
@@ -344,7 +344,7 @@ class Arrangement:
         nitems = np.bincount(it_face, minlength=sc.n_faces)
         lo, hi = self.clip_boxes(faces)
         g0, g1, alive = U.clip_segments_2d(it_p0, it_p1, lo[it_face], hi[it_face])
-        ext = np.max(hi - lo, axis=1)
+        ext = G.row_max(hi - lo)
         ngrid = np.clip(np.ceil(np.sqrt(nitems / 2.0)), 1, 256)
         h = np.where(np.isfinite(ext), np.maximum(ext / ngrid, eps), 1.0)
         live = np.flatnonzero(alive)
@@ -760,7 +760,7 @@ def points_near_segments(face, xy, sf, q0, q1, tol,
         live = np.flatnonzero(alive)
         g0, g1, fl = g0[live], g1[live], sf[live]
     n_seg = np.bincount(fl, minlength=nf)
-    ext = np.where(n_seg > 0, (hi - lo).max(axis=1), 1.0)
+    ext = np.where(n_seg > 0, G.row_max(hi - lo), 1.0)
     h = np.maximum(ext / np.maximum(np.ceil(np.sqrt(n_seg)), 1), 4 * tol)
     lo -= tol  # the grid's origin: cells of the clipped parts grown by tol count from 0
     s, ix, iy = U.segment_cells_2d(g0, g1, lo[fl], h[fl], np.full(len(fl), tol))
@@ -877,7 +877,7 @@ def sub_edge_crossings(face, A0, A1, ends, cand, tol: float):
     g0, g1, alive = U.clip_segments_2d(A0[oth], A1[oth], lo[face[oth]] - tol, hi[face[oth]] + tol)
     oth, g0, g1 = oth[alive], g0[alive], g1[alive]
     n_c = np.bincount(fc, minlength=nf)
-    h = np.maximum((hi - lo).max(axis=1) / np.maximum(np.ceil(np.sqrt(n_c)), 1), 4 * tol)
+    h = np.maximum(G.row_max(hi - lo) / np.maximum(np.ceil(np.sqrt(n_c)), 1), 4 * tol)
     org = lo - tol
     fo = face[oth]
     s, ix, iy = U.segment_cells_2d(g0, g1, org[fo], h[fo], np.full(len(oth), tol))

@@ -175,8 +175,8 @@ def smooth_edges(scene, eps: float, sides, segs) -> np.ndarray:
         s0, s1 = segs.p0[rs], segs.p1[rs]
         # boxes farther apart than m on an axis (with a margin for rounding): no point of one
         # lies within m of the other
-        near = np.all((np.minimum(s0, s1) <= np.maximum(a, b) + pad)
-                      & (np.minimum(a, b) <= np.maximum(s0, s1) + pad), axis=1)
+        near = G.row_all((np.minimum(s0, s1) <= np.maximum(a, b) + pad)
+                         & (np.minimum(a, b) <= np.maximum(s0, s1) + pad))
         c, a, b, s0, s1 = c[near], a[near], b[near], s0[near], s1[near]
         pts = (s0, s1, a, b)
         on = (G.point_segment_distance(s0, a, b)[0] <= m, G.point_segment_distance(s1, a, b)[0] <= m,

@@ -131,7 +131,7 @@ def unique_rows(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return u, inv.reshape(-1)
     o = np.lexsort(X.T[::-1])
     Xs = X[o]
-    new = np.r_[True, (Xs[1:] != Xs[:-1]).any(axis=1)]
+    new = np.r_[True, row_any(Xs[1:] != Xs[:-1])]
     inv = np.empty(len(X), dtype=np.int64)
     inv[o] = np.cumsum(new) - 1
     return Xs[new], inv
@@ -178,12 +178,12 @@ def first_of_equal_rows(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     h = _row_hash(Xn)
     o = np.argsort(h, kind="stable")  # stable: each group's first row comes first
     Xs = Xn[o]
-    same = (Xs[1:] == Xs[:-1]).all(1)
+    same = row_all(Xs[1:] == Xs[:-1])
     hs = h[o]
     if (same != (hs[1:] == hs[:-1])).any():  # two different rows share a hash
         o = np.lexsort(Xn.T[::-1])
         Xs = Xn[o]
-        same = (Xs[1:] == Xs[:-1]).all(1)
+        same = row_all(Xs[1:] == Xs[:-1])
     new = np.r_[True, ~same]
     grp = np.cumsum(new) - 1
     firsts = o[new]
@@ -227,6 +227,54 @@ def row_norm(v: np.ndarray, keepdims: bool = False) -> np.ndarray:
         s += v[..., k] * v[..., k]
     np.sqrt(s, out=s)
     return s[..., None] if keepdims else s
+
+
+_ROW_REDUCE = {"max": np.maximum, "min": np.minimum, "all": np.logical_and, "any": np.logical_or}
+
+
+def _by_columns(a: np.ndarray, op: str, axis: int) -> np.ndarray:
+    a = np.asarray(a)
+    if a.ndim != 2 or a.size == 0:
+        return getattr(a, op)(axis=axis)
+    if axis == 1:  # one pass over each column, as 1-D arrays (the same values as the reduction)
+        f = _ROW_REDUCE[op]
+        out = f(a[:, 0], a[:, 1]) if a.shape[1] > 1 else a[:, 0].copy()
+        for k in range(2, a.shape[1]):
+            f(out, a[:, k], out=out)
+        return out
+    return np.array([getattr(a[:, k], op)() for k in range(a.shape[1])], dtype=a.dtype)
+
+
+def row_max(a: np.ndarray) -> np.ndarray:
+    """``a.max(axis=1)`` of a 2-D array with few columns, column by column: the same values,
+    5-20x faster (numpy reduces a short last axis one row at a time)."""
+    return _by_columns(a, "max", 1)
+
+
+def row_min(a: np.ndarray) -> np.ndarray:
+    """``a.min(axis=1)``, column by column (:func:`row_max`)."""
+    return _by_columns(a, "min", 1)
+
+
+def row_all(a: np.ndarray) -> np.ndarray:
+    """``a.all(axis=1)`` of a boolean 2-D array, column by column (:func:`row_max`)."""
+    return _by_columns(np.asarray(a, dtype=bool), "all", 1)
+
+
+def row_any(a: np.ndarray) -> np.ndarray:
+    """``a.any(axis=1)`` of a boolean 2-D array, column by column (:func:`row_max`)."""
+    return _by_columns(np.asarray(a, dtype=bool), "any", 1)
+
+
+def col_min(a: np.ndarray) -> np.ndarray:
+    """``a.min(axis=0)`` of a 2-D array with few columns, one 1-D reduction per column (numpy
+    walks the rows of a short-row array one at a time, 10-20x slower)."""
+    return _by_columns(a, "min", 0)
+
+
+def col_max(a: np.ndarray) -> np.ndarray:
+    """``a.max(axis=0)``, one 1-D reduction per column (:func:`col_min`)."""
+    return _by_columns(a, "max", 0)
 
 
 def row_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

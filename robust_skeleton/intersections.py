@@ -118,8 +118,9 @@ def _meets_plane(d: np.ndarray) -> np.ndarray:
     """Whether a triangle with corner distances d (:func:`_plane_dist`) meets the plane along a
     segment: not lying in it, and neither all its corners strictly on one side nor one corner on
     it with the others on one side (it then meets it in one point at most)."""
-    z = (d == 0).sum(1)
-    apart = (d > 0).all(1) | (d < 0).all(1) | ((z == 1) & (((d >= 0).all(1)) | ((d <= 0).all(1))))
+    on = d == 0
+    z = on[:, 0].astype(np.int64) + on[:, 1] + on[:, 2]  # (d == 0).sum(1), column by column
+    apart = G.row_all(d > 0) | G.row_all(d < 0) | ((z == 1) & (G.row_all(d >= 0) | G.row_all(d <= 0)))
     return (z < 3) & ~apart
 
 
@@ -286,10 +287,10 @@ def _pair_elements(scene: Scene, eps: float, tn: np.ndarray, off: np.ndarray, w:
     sA = np.einsum("mkj,mj->mk", pA, L)
     sB = np.einsum("mkj,mj->mk", pB, L)
     big = 1e300
-    aminv = np.where(vA, sA, big).min(1)
-    amaxv = np.where(vA, sA, -big).max(1)
-    bminv = np.where(vB, sB, big).min(1)
-    bmaxv = np.where(vB, sB, -big).max(1)
+    aminv = G.row_min(np.where(vA, sA, big))
+    amaxv = G.row_max(np.where(vA, sA, -big))
+    bminv = G.row_min(np.where(vB, sB, big))
+    bmaxv = G.row_max(np.where(vB, sB, -big))
     lo = np.maximum(aminv, bminv)
     hi = np.minimum(amaxv, bmaxv)
     ok = hi >= lo - eps

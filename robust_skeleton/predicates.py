@@ -37,6 +37,11 @@ def _norm3(x0, x1, x2):
     return np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
 
 
+def _count3(m: np.ndarray) -> np.ndarray:
+    """``m.sum(1)`` of an (n, 3) boolean array, column by column (no short-axis reduction)."""
+    return m[:, 0].astype(np.int64) + m[:, 1] + m[:, 2]
+
+
 def _side_parts(p1, u1, p2, u2):
     """Side product of two lines (point, direction; given by their components), its rounding
     bound and |u1 x u2|: the work of :func:`side_interval` and :func:`side_sign`, on components
@@ -104,12 +109,12 @@ def classify_stab(
     tiny = diam <= eps
     multi = (tiny | edge_on) & ((plane_dist <= eps + diam) | tiny)
     s = np.stack([_sign(*_side_parts(pc, uc, X[k], edge[k]), eps) for k in range(3)], axis=1)
-    pos = (s > 0).sum(1)
-    neg = (s < 0).sum(1)
+    pos = _count3(s > 0)
+    neg = _count3(s < 0)
     zero = s == 0
     inside = ((pos == 0) | (neg == 0)) & ~multi & ~edge_on
     zr = zero & real
-    nzr = zr.sum(1)
+    nzr = _count3(zr)
     full = inside & (nzr == 0) & ((pos > 0) | (neg > 0))
     cls[full] = FULL
     e1 = inside & (nzr == 1)
@@ -148,7 +153,7 @@ def stab_slices(
     start = np.zeros(m)
     width = np.zeros(m)
     area2 = U.cross2(Q[:, 1] - Q[:, 0], Q[:, 2] - Q[:, 0])
-    scale = np.max(U.norm(Q - np.roll(Q, 1, axis=1)), axis=1)
+    scale = G.row_max(U.norm(Q - np.roll(Q, 1, axis=1)))
     flat = np.abs(area2) <= 1e-12 * scale * scale  # seen edge-on: no sideways move enters it
     # a grazed edge: the half-plane on the triangle's side of the edge
     e = q1 - q0
@@ -168,7 +173,7 @@ def stab_slices(
     if im.size:
         Qm = Q[im]
         c = np.stack([U.cross2(Qm[:, j], Qm[:, (j + 1) % 3]) for j in range(3)], axis=1)
-        inside = (c >= 0).all(1) | (c <= 0).all(1)
+        inside = G.row_all(c >= 0) | G.row_all(c <= 0)
         t = np.sort(np.arctan2(Qm[..., 1], Qm[..., 0]), axis=1)
         gaps = np.stack([t[:, 1] - t[:, 0], t[:, 2] - t[:, 1], t[:, 0] + TWO_PI - t[:, 2]], axis=1)
         j = np.argmax(gaps, axis=1)

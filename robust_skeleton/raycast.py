@@ -48,7 +48,9 @@ class _TriangleGrid:
     ground would otherwise set one cell size for all): which triangles lie near given points."""
 
     def __init__(self, tv: np.ndarray, ids: np.ndarray, eps: float):
-        tlo, thi = tv[ids].min(1), tv[ids].max(1)
+        t3 = tv[ids]  # (n, 3 corners, 3): each triangle's box, corner by corner
+        tlo = np.minimum(np.minimum(t3[:, 0], t3[:, 1]), t3[:, 2])
+        thi = np.maximum(np.maximum(t3[:, 0], t3[:, 1]), t3[:, 2])
         # per grid: its occupied cells (sorted keys, start of each in the entries), and per
         # entry the triangle and its bounding box, in cell order
         self.levels = []
@@ -252,7 +254,7 @@ class Tracer:
         n = G.take_rows(self.scene.face_normals, face)
         h = np.einsum("mkj,mj->mk", G.take_rows(self.tri_v, tri)
                       - G.take_rows(self.scene.face_centroid, face)[:, None, :], n)
-        return np.abs(h).max(axis=1) <= Tolerances(self.eps).coplanar
+        return G.row_max(np.abs(h)) <= Tolerances(self.eps).coplanar
 
     def _cast(self, O: np.ndarray, D: np.ndarray, tmax: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One Embree INTERSECT batch: (triangle id or -1, t)."""
@@ -399,7 +401,7 @@ class Tracer:
         below eps, and the decisions stay in float64 on the unmoved ray."""
         n = self.scene.face_normals[face]
         side = np.sign(U.rowdot(n, D))
-        guard = 8.0 * np.finfo(np.float32).eps * (np.max(np.abs(O - self.center), axis=1) + 1.0)
+        guard = 8.0 * np.finfo(np.float32).eps * (G.row_max(np.abs(O - self.center)) + 1.0)
         return n * (side * guard)[:, None]
 
     def probe(self, O, D, rays, tmin, tmax, ignore=None, group=None) -> tuple[np.ndarray, np.ndarray]:
@@ -465,13 +467,13 @@ class Tracer:
         n = G.take_rows(self.tri_n, tri)
         Or, Dr = G.take_rows(O, ray), G.take_rows(D, ray)
         den = U.rowdot(n, Dr)
-        diam = np.max(U.norm(T - np.roll(T, 1, axis=1)), axis=1)
+        diam = G.row_max(U.norm(T - np.roll(T, 1, axis=1)))
         steep = np.abs(den) * diam > eps * U.norm(n)
         with np.errstate(divide="ignore", invalid="ignore"):
             tp = U.rowdot(n, T[:, 0] - Or) / den
         tt = np.einsum("mkj,mj->mk", T - Or[:, None, :], Dr)
         keep = np.where(steep, (tp >= tmin[ray]) & (tp <= tmax[ray]),
-                        (tt.max(1) >= tmin[ray]) & (tt.min(1) <= tmax[ray]))
+                        (G.row_max(tt) >= tmin[ray]) & (G.row_min(tt) <= tmax[ray]))
         ray, tri, T = ray[keep], tri[keep], T[keep]
         Or, Dr = Or[keep], Dr[keep]
         cls, elem = P.classify_stab(Or, Dr, T, self.tri_real[tri], eps)

@@ -422,7 +422,7 @@ def merge_equal(arr: Arrangement, graph: Graph, verts, cyc: Cycles, regions: Reg
     dup = np.zeros(sc.n_faces, bool)
     if len(key):
         ks = key[np.lexsort((key[:, 1], key[:, 0]))]
-        d = np.all(ks[1:] == ks[:-1], axis=1)
+        d = G.row_all(ks[1:] == ks[:-1])
         dup[cyc2.cyc_face[ks[1:][d, 0]]] = True
     ok_face = (nneg <= 1) & ~dup
     # a pinched cycle's pieces (split_pinched) are classified one by one; where they disagree,

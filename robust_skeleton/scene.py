@@ -102,7 +102,7 @@ class Scene:
         seen = np.zeros(len(self.vertices), bool)
         seen[self.corner_verts] = True
         used = self.vertices[seen]
-        return np.stack([used.min(0), used.max(0)])
+        return np.stack([G.col_min(used), G.col_max(used)])
 
     @cached_property
     def diagonal(self) -> float:
@@ -355,7 +355,7 @@ def _triangulate_concave(P: np.ndarray, face_offsets: np.ndarray, faces: np.ndar
     src = np.where(flip[pid], k[pid] - 1 - local, local)
     Q = Q[off[pid] + src]
     lo = np.minimum.reduceat(Q, off[:-1], axis=0)
-    ext = np.maximum(np.maximum.reduceat(Q, off[:-1], axis=0) - lo, 0.0).max(axis=1)
+    ext = G.row_max(np.maximum(np.maximum.reduceat(Q, off[:-1], axis=0) - lo, 0.0))
     ext = np.where(ext > 0, ext, 1.0)
     Q = _inset_rows(Q, off, 1e-6 * ext[pid])
     w = int(np.ceil(np.sqrt(min(len(faces), TRIANGULATE_BATCH))))
@@ -369,7 +369,7 @@ def _triangulate_concave(P: np.ndarray, face_offsets: np.ndarray, faces: np.ndar
         tp = pid[t]
         mixed = np.zeros(len(faces), bool)
         mixed[tp[(tp[:, 0] != tp[:, 1]) | (tp[:, 0] != tp[:, 2])].ravel()] = True
-        ok = ~mixed[tp].any(axis=1)
+        ok = ~G.row_any(mixed[tp])
         tris.append(t[ok])
         owner.append(tp[ok, 0])
         for i in np.flatnonzero(mixed):

@@ -240,12 +240,12 @@ class _ChartGrid:
         self.empty = cg.size == 0
         if self.empty:
             return
-        lens = np.abs(c1g[1] - c0g[1]).max(1)
+        lens = G.row_max(np.abs(c1g[1] - c0g[1]))
         med = float(np.median(lens[lens > 0])) if (lens > 0).any() else 1.0
-        span = np.concatenate([c0g[1], c1g[1]])
-        ext = float(np.max(span.max(0) - span.min(0)))
+        lo = np.minimum(G.col_min(c0g[1]), G.col_min(c1g[1]))
+        ext = float(np.max(np.maximum(G.col_max(c0g[1]), G.col_max(c1g[1])) - lo))
         self.h = max(med, ext / 4096, 1e-12)
-        self.origin = span.min(0) - 1.0 * self.h
+        self.origin = lo - 1.0 * self.h
         if near is not None:
             keep = self._near_boxes(light, cg, c0g, c1g, padg, near, eps)
             cg, padg = cg[keep], padg[keep]
