@@ -601,6 +601,34 @@ def test_row_norm_is_numpy_norm_bit_for_bit():
     assert row_norm(np.zeros((0, 3))).shape == (0,)
 
 
+def test_short_axis_reductions_are_numpy_bit_for_bit():
+    """grouping.row_max/row_min/row_all/row_any/col_min/col_max give exactly numpy's reductions
+    (they replace them in every phase's hot loops): floats with NaN, signed zeros and infinities,
+    integers, 1 to 7 columns, strided views, and empty arrays (the same shape, or the same error)."""
+    from robust_skeleton import grouping as G
+
+    rng = np.random.default_rng(12)
+    for k in (1, 2, 3, 7):
+        X = rng.normal(size=(5_000, k)) * 10.0 ** rng.uniform(-12, 12, (5_000, 1))
+        X[rng.random(X.shape) < 0.01] = np.nan
+        X[rng.random(X.shape) < 0.01] = np.inf
+        X[rng.random(X.shape) < 0.01] = -0.0
+        for A in (X, X[::3], X.T.copy().T, np.floor(X[np.isfinite(X).all(1)] * 10).astype(np.int64)):
+            assert np.array_equal(G.row_max(A), A.max(axis=1), equal_nan=True)
+            assert np.array_equal(G.row_min(A), A.min(axis=1), equal_nan=True)
+            assert np.array_equal(G.col_max(A), A.max(axis=0), equal_nan=True)
+            assert np.array_equal(G.col_min(A), A.min(axis=0), equal_nan=True)
+            assert G.col_min(A).dtype == A.min(axis=0).dtype
+            m = A > 0
+            assert np.array_equal(G.row_all(m), m.all(axis=1))
+            assert np.array_equal(G.row_any(m), m.any(axis=1))
+    assert G.row_max(np.zeros((0, 2))).shape == (0,)
+    assert G.row_all(np.zeros((0, 3), bool)).shape == (0,)
+    assert G.row_all(np.zeros((4, 0), bool)).all() and not G.row_any(np.zeros((4, 0), bool)).any()
+    with pytest.raises(ValueError):
+        G.col_min(np.zeros((0, 2)))
+
+
 def test_row_cross_is_numpy_cross_bit_for_bit():
     """grouping.row_cross gives exactly np.cross's float64 values: rows, broadcast rows against one
     vector, 3-D arrays of rows, strided views."""
