@@ -248,8 +248,10 @@ def _outlines_with_splits(scene: Scene, verts: Vertices, faces: np.ndarray, real
     so = G.lexsort2(verts.split_t, verts.split_edge)
     se = verts.split_edge[so]
     e = scene.corner_edge[cc]
-    first = np.searchsorted(se, e, side="left")
-    m = (np.searchsorted(se, e, side="right") - first) * np.repeat(real, k)
+    # each edge's splits in se (sorted by edge): a count and a start per scene edge, looked up
+    cnt_e = np.bincount(se, minlength=len(scene.edges))
+    first = (np.cumsum(cnt_e) - cnt_e)[e]
+    m = cnt_e[e] * np.repeat(real, k)
     if not m.any():
         return k, scene.corner_verts[cc]
     per = 1 + m  # the corner, then the splits of its edge from this corner on

@@ -210,13 +210,23 @@ class Scene:
         order = np.argsort(cw, kind="stable")
         return cw[order], order
 
+    @cached_property
+    def _welded_edge_starts(self) -> np.ndarray:
+        """Where each welded edge's corners start in :attr:`_corners_by_welded_edge` (one more
+        entry at the end: the total)."""
+        sw, _ = self._corners_by_welded_edge
+        n_w = int(self.welded_edge.max()) + 1 if len(self.welded_edge) else 0
+        return np.searchsorted(sw, np.arange(n_w + 1), side="left")
+
     def faces_on_welded_edges(self, we: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Every face using each of the welded edges ``we`` (-1: none): (index into we, face),
         grouped by that index."""
-        sw, order = self._corners_by_welded_edge
+        _, order = self._corners_by_welded_edge
+        start = self._welded_edge_starts
         we = np.asarray(we, dtype=np.int64)
-        lo = np.searchsorted(sw, we, side="left")
-        cnt = np.where(we >= 0, np.searchsorted(sw, we, side="right") - lo, 0)
+        w = np.maximum(we, 0)
+        lo = start[w]
+        cnt = np.where(we >= 0, start[w + 1] - lo, 0)
         corners = order[np.repeat(lo, cnt) + G.ragged_arange(cnt)]
         return np.repeat(np.arange(len(we)), cnt), self.corner_face[corners]
 

@@ -854,7 +854,7 @@ def _spill_to_neighbours(scene: Scene, light, eps, seg: Segments, P0, P1) -> Seg
             near = dist < R[sl][rep]
             rs, cs = rep[near], c[near]
             # faces on those welded edges
-            i, g = scene.faces_on_welded_edges(scene.welded_edge[scene.corner_edge[cs]])
+            i, g = scene.faces_on_welded_edges(scene.corner_welded_edge[cs])
             r2 = rs[i]
             keep = (g != fs[r2]) & ~scene.degenerate_face[g]
             out.append((g[keep], r2[keep] + sl.start))
