@@ -661,13 +661,18 @@ def test_unique_rows_is_numpy_unique():
 
 
 def test_unique_pairs_are_numpy_uniques_rows():
-    """grouping.unique_pairs (a stable sort of packed keys) gives np.unique's rows, for pairs
-    in random order, in order of i with repeats (as the grids' candidates come), and one pair."""
+    """grouping.unique_pairs (a sort of packed keys: none when in order, a stable one when
+    nearly, the default one otherwise) gives np.unique's rows, for pairs in random order, in
+    order with repeats (as the grids' candidates come), nearly in order (a few swapped), and one
+    pair."""
     from robust_skeleton import grouping as G
 
     rng = np.random.default_rng(11)
+    near = np.sort(rng.integers(0, 300, (2, 5000)), axis=1)
+    sw = rng.choice(4000, 10, replace=False)  # 10 swaps 900 apart: 1-20 keys out of order
+    near[:, sw], near[:, sw + 900] = near[:, sw + 900].copy(), near[:, sw].copy()
     cases = [rng.integers(0, 50, (2, 4000)), rng.integers(0, 5000, (2, 4000)),
-             np.sort(rng.integers(0, 300, (2, 5000)), axis=1), np.array([[7], [3]])]
+             np.sort(rng.integers(0, 300, (2, 5000)), axis=1), near, np.array([[7], [3]])]
     for i, j in cases:
         a, b = G.unique_pairs(i, j)
         ref = np.unique(np.c_[i, j], axis=0)
