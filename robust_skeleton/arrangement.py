@@ -768,7 +768,7 @@ def points_near_segments(face, xy, sf, q0, q1, tol,
         s = live[s]
     bounds = (nf, int(U.GRID_M), int(U.GRID_M))
     ks = G.pack_keys(sf[s], ix, iy, bounds=bounds)
-    o = np.argsort(ks, kind="stable")
+    o = G.argsort_stable(ks)
     ks, s = ks[o], s[o]
     c = np.floor((xy - lo[face]) / h[face, None]).astype(np.int64)
     kp = G.pack_keys(face, c[:, 0], c[:, 1], bounds=bounds)

@@ -121,7 +121,7 @@ def boundary_edges(offs: np.ndarray, cv: np.ndarray, n_verts: int, lit: np.ndarr
     a, b = cv, cv[nxt]
     lo, hi = np.minimum(a, b), np.maximum(a, b)
     key = lo.astype(np.int64) * (n_verts + 1) + hi
-    o2 = np.argsort(key, kind="stable")
+    o2 = G.argsort_stable(key)
     ks = key[o2]
     grp = np.r_[True, ks[1:] != ks[:-1]]
     if not ks.size:

@@ -45,6 +45,26 @@ def lexsort2(minor: np.ndarray, major: np.ndarray) -> np.ndarray:
     return o
 
 
+def argsort_stable(keys: np.ndarray) -> np.ndarray:
+    """``np.argsort(keys, kind="stable")``, the same order, faster for integer keys far from
+    sorted: keys in order need no sort, keys nearly in order (fewer than 1 in 200 out of order)
+    the stable sort (timsort takes their runs), the others the default (SIMD) sort of unique
+    keys (key - min) * n + position, whose order is the stable one (2-3x faster on them)."""
+    k = np.asarray(keys)
+    n = len(k)
+    if n < 2 or k.ndim != 1 or k.dtype.kind not in "iu":
+        return np.argsort(k, kind="stable")
+    d = np.count_nonzero(k[1:] < k[:-1])
+    if d == 0:
+        return np.arange(n, dtype=np.int64)
+    lo, hi = int(k.min()), int(k.max())
+    if 200 * d < n or (hi - lo + 1) * n >= 1 << 63:
+        return np.argsort(k, kind="stable")
+    comp = (k - np.asarray(lo).astype(k.dtype)).astype(np.int64) * np.int64(n)
+    comp += np.arange(n, dtype=np.int64)
+    return np.argsort(comp)
+
+
 def offsets_from_sizes(sizes: np.ndarray) -> np.ndarray:
     """CSR offsets (n+1,) from row sizes (n,): row i is items[offsets[i]:offsets[i+1]]."""
     sizes = np.asarray(sizes, dtype=np.int64)

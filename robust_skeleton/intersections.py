@@ -89,7 +89,7 @@ def _x_overlaps_in_cells(key: np.ndarray, item: np.ndarray, lo_rank: np.ndarray,
     gid = gid.ravel()
     m = np.int64(len(lo_rank) + 1)
     comp = gid.astype(np.int64) * m + lo_rank[item]
-    o = np.argsort(comp, kind="stable")
+    o = G.argsort_stable(comp)
     comp, it = comp[o], item[o]
     g = gid[o]
     # for each entry, the entries after it in its cell whose lo is at most its hi; entries that

@@ -55,7 +55,7 @@ class _TriangleGrid:
         # entry the triangle and its bounding box, in cell order
         self.levels = []
         for item, key, h, base in U.level_cells(tlo - eps, thi + eps):
-            o = np.argsort(key, kind="stable")
+            o = G.argsort_stable(key)
             cells, start = np.unique(key[o], return_index=True)
             it = item[o]
             # the boxes per axis, each a contiguous row (a 1-D take is several times faster)
@@ -168,7 +168,7 @@ class Tracer:
             ok = treal.ravel() & (w >= 0)
             ok[np.flatnonzero(ok)] &= np.isin(item[ok] // 3, self.tri_ids)
             item = item[ok]
-            o = np.argsort(w[item], kind="stable")
+            o = G.argsort_stable(w[item])
             key, item = w[item][o], item[o]
             st = G.group_starts(key)
             size = np.diff(np.r_[np.flatnonzero(st), len(key)])

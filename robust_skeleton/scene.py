@@ -207,7 +207,7 @@ class Scene:
     @cached_property
     def _corners_by_welded_edge(self) -> tuple[np.ndarray, np.ndarray]:
         cw = self.welded_edge[self.corner_edge]
-        order = np.argsort(cw, kind="stable")
+        order = G.argsort_stable(cw)
         return cw[order], order
 
     @cached_property

@@ -254,7 +254,7 @@ class _ChartGrid:
             c0g[1], c1g[1], np.broadcast_to(self.origin, (len(cg), 2)), np.full(len(cg), self.h), padg
         )
         kg = (c0g[0][eg] * self.M + ixg) * self.M + iyg
-        o = np.argsort(kg, kind="stable")
+        o = G.argsort_stable(kg)
         self.kg, self.ig = kg[o], cg[eg][o]
 
     def _near_boxes(self, light, cg, c0g, c1g, padg, near, eps) -> np.ndarray:

@@ -660,6 +660,26 @@ def test_unique_rows_is_numpy_unique():
         assert np.array_equal(u, u2) and np.array_equal(inv, inv2.reshape(-1))
 
 
+def test_argsort_stable_is_numpys_stable_argsort():
+    """grouping.argsort_stable (the hot integer sorts: corners by welded edge, grid cells, the
+    output's edges) gives np.argsort(kind="stable")'s order exactly: random keys with many ties
+    (the unique-key path), keys in order, nearly in order (the stable path), negative, unsigned
+    and 32-bit keys, a range too wide to pack with the positions, one and two keys, floats."""
+    from robust_skeleton.grouping import argsort_stable
+
+    rng = np.random.default_rng(13)
+    nearly = np.sort(rng.integers(0, 1000, 20_000))
+    nearly[[5, 9_000]] = nearly[[9_000, 5]]
+    cases = [rng.integers(0, 50, 20_000), rng.integers(-7, 7, 5_000), np.sort(rng.integers(0, 9, 5_000)),
+             nearly, rng.integers(0, 2**40, 10_000).astype(np.uint64),
+             rng.integers(0, 300, 4_000).astype(np.int32),
+             rng.integers(-2**62, 2**62, 3_000), np.array([3, 1]), np.array([5]), np.zeros(0, np.int64),
+             rng.random(1_000)]
+    for k in cases:
+        o = argsort_stable(k)
+        assert np.array_equal(o, np.argsort(k, kind="stable")), k[:4]
+
+
 def test_unique_pairs_are_numpy_uniques_rows():
     """grouping.unique_pairs (a sort of packed keys: none when in order, a stable one when
     nearly, the default one otherwise) gives np.unique's rows, for pairs in random order, in
