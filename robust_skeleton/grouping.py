@@ -196,7 +196,9 @@ def first_of_equal_rows(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return z, z
     Xn = np.ascontiguousarray(X, dtype=np.float64) + 0.0  # -0.0 becomes 0.0, as np.unique sees it
     h = _row_hash(Xn)
-    o = np.argsort(h, kind="stable")  # stable: each group's first row comes first
+    # any order of equal hashes (the default sort, several times faster on random keys than
+    # the stable one): each group's first row is its least index, taken below
+    o = np.argsort(h)
     Xs = Xn[o]
     same = row_all(Xs[1:] == Xs[:-1])
     hs = h[o]
@@ -206,7 +208,7 @@ def first_of_equal_rows(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         same = row_all(Xs[1:] == Xs[:-1])
     new = np.r_[True, ~same]
     grp = np.cumsum(new) - 1
-    firsts = o[new]
+    firsts = np.minimum.reduceat(o, np.flatnonzero(new))
     order = np.argsort(firsts)
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
