@@ -243,7 +243,7 @@ class _ChartGrid:
             return
         if len(cg) == len(gp0) and not c0g[0].any() and not c1g[0].any():
             # one chart and one piece per edge (the sun): each edge's box in it, grown by its
-            # pad, per axis, for the pair test of :meth:`overlaps`
+            # pad, per axis, for the pair test of :meth:`_boxes_meet`
             self.box = tuple((np.minimum(c0g[1][:, k], c1g[1][:, k]) - padg,
                               np.maximum(c0g[1][:, k], c1g[1][:, k]) + padg) for k in (0, 1))
         lens = G.row_max(np.abs(c1g[1] - c0g[1]))
@@ -301,10 +301,10 @@ class _ChartGrid:
 
     def _boxes_meet(self, q0, q1, pad, piece, edge) -> np.ndarray:
         """For pairs (query piece, grid edge) of a one-chart grid: whether the two boxes, each
-        grown by its pad (and a rounding margin), overlap. Two that do not share no point of the
-        fattened segments, so neither a crossing nor an end within eps along the light (the
-        sun's chart is an orthogonal projection): the pairs that only share a cell (57-60% of
-        the bunny field's and the city's) go before the dedup and the tests."""
+        grown by its pad (and a rounding margin), overlap. Where they do not, the fattened
+        segments share no point, so the pair has neither a crossing nor an end within eps along
+        the light (the sun's chart is an orthogonal projection): the pairs that only share a cell
+        (57-60% of the bunny field's and the city's) go before the dedup and the tests."""
         scale = max(float(np.abs(q0).max(initial=0.0)), float(np.abs(q1).max(initial=0.0)),
                     float(np.abs(self.origin).max()))
         margin = 1e-12 * (scale + 1.0)
