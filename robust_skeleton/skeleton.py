@@ -238,14 +238,8 @@ class _ChartGrid:
         self.light, self.eps = light, eps
         cg, c0g, c1g, padg = light.chart_segments(gp0, gp1, eps)
         self.empty = cg.size == 0
-        self.box = None
         if self.empty:
             return
-        if len(cg) == len(gp0) and not c0g[0].any() and not c1g[0].any():
-            # one chart and one piece per edge (the sun): each edge's box in it, grown by its
-            # pad, per axis, for the pair test of :meth:`_boxes_meet`
-            self.box = tuple((np.minimum(c0g[1][:, k], c1g[1][:, k]) - padg,
-                              np.maximum(c0g[1][:, k], c1g[1][:, k]) + padg) for k in (0, 1))
         lens = G.row_max(np.abs(c1g[1] - c0g[1]))
         med = float(np.median(lens[lens > 0])) if (lens > 0).any() else 1.0
         lo = np.minimum(G.col_min(c0g[1]), G.col_min(c1g[1]))
@@ -261,7 +255,10 @@ class _ChartGrid:
         )
         kg = (c0g[0][eg] * self.M + ixg) * self.M + iyg
         o = G.argsort_stable(kg)
-        self.kg, self.ig = kg[o], cg[eg][o]
+        self.kg, self.ig, self.ip = kg[o], cg[eg][o], eg[o]
+        # each piece's box in its chart, grown by its pad, per axis (:meth:`_boxes_meet`)
+        self.box = tuple((np.minimum(c0g[1][:, k], c1g[1][:, k]) - padg,
+                          np.maximum(c0g[1][:, k], c1g[1][:, k]) + padg) for k in (0, 1))
 
     def _near_boxes(self, light, cg, c0g, c1g, padg, near, eps) -> np.ndarray:
         """Which chart pieces (cg, ...) have a box, grown by their pad, that meets a cell touched
@@ -299,12 +296,13 @@ class _ChartGrid:
         keep[ok] = cnt > 0
         return keep
 
-    def _boxes_meet(self, q0, q1, pad, piece, edge) -> np.ndarray:
-        """For pairs (query piece, grid edge) of a one-chart grid: whether the two boxes, each
-        grown by its pad (and a rounding margin), overlap. Where they do not, the fattened
-        segments share no point, so the pair has neither a crossing nor an end within eps along
-        the light (the sun's chart is an orthogonal projection): the pairs that only share a cell
-        (57-60% of the bunny field's and the city's) go before the dedup and the tests."""
+    def _boxes_meet(self, q0, q1, pad, piece, other) -> np.ndarray:
+        """For pairs (query piece, grid piece) that share a cell (so a chart): whether their
+        boxes, each grown by its pad (and a rounding margin), overlap. Where they do not, the
+        fattened pieces share no point, so the pair has neither a crossing nor an end within eps
+        along the light (the grid's own premise: a light line through both lies in both
+        fattened pieces): the pairs that only share a cell (57-60% of the bunny field's and the
+        city's under the sun) go before the dedup and the tests."""
         scale = max(float(np.abs(q0).max(initial=0.0)), float(np.abs(q1).max(initial=0.0)),
                     float(np.abs(self.origin).max()))
         margin = 1e-12 * (scale + 1.0)
@@ -312,12 +310,12 @@ class _ChartGrid:
         for k, (glo, ghi) in enumerate(self.box):
             slo = np.minimum(q0[:, k], q1[:, k]) - pad - margin
             shi = np.maximum(q0[:, k], q1[:, k]) + pad + margin
-            ok &= (slo[piece] <= ghi[edge]) & (glo[edge] <= shi[piece])
+            ok &= (slo[piece] <= ghi[other]) & (glo[other] <= shi[piece])
         return ok
 
     def candidates(self, p0, p1):
-        """Pairs (segment index, grid edge index) that share a cell (in a one-chart grid, and
-        whose boxes meet: :meth:`_boxes_meet`)."""
+        """Pairs (segment index, grid edge index) with pieces that share a cell and whose boxes
+        meet (:meth:`_boxes_meet`)."""
         z = np.zeros(0, dtype=np.int64)
         if self.empty:
             return z, z
@@ -332,11 +330,9 @@ class _ChartGrid:
         hi = np.searchsorted(self.kg, ks, side="right")
         cnt = hi - lo
         a = np.repeat(es, cnt)
-        b = self.ig[np.repeat(lo, cnt) + G.ragged_arange(cnt)]
-        if self.box is not None:
-            keep = self._boxes_meet(c0s[1], c1s[1], pads, a, b)
-            a, b = a[keep], b[keep]
-        return G.unique_pairs(cs[a], b)
+        at = np.repeat(lo, cnt) + G.ragged_arange(cnt)
+        keep = self._boxes_meet(c0s[1], c1s[1], pads, a, self.ip[at])
+        return G.unique_pairs(cs[a[keep]], self.ig[at[keep]])
 
 
 def _crossings(scene, light, sil, gp0, gp1, gid, eps, chunk=4000):
