@@ -267,6 +267,18 @@ def _by_columns(a: np.ndarray, op: str, axis: int) -> np.ndarray:
     return np.array([getattr(a[:, k], op)() for k in range(a.shape[1])], dtype=a.dtype)
 
 
+def row_count(a: np.ndarray) -> np.ndarray:
+    """``a.sum(axis=1)`` of a boolean 2-D array with few columns (how many are set per row), as
+    int64, column by column (:func:`row_max`)."""
+    a = np.asarray(a, dtype=bool)
+    if a.ndim != 2 or a.size == 0:
+        return a.sum(axis=1).astype(np.int64)
+    out = a[:, 0].astype(np.int64)
+    for k in range(1, a.shape[1]):
+        out += a[:, k]
+    return out
+
+
 def row_max(a: np.ndarray) -> np.ndarray:
     """``a.max(axis=1)`` of a 2-D array with few columns, column by column: the same values,
     5-20x faster (numpy reduces a short last axis one row at a time)."""

@@ -118,8 +118,7 @@ def _meets_plane(d: np.ndarray) -> np.ndarray:
     """Whether a triangle with corner distances d (:func:`_plane_dist`) meets the plane along a
     segment: not lying in it, and neither all its corners strictly on one side nor one corner on
     it with the others on one side (it then meets it in one point at most)."""
-    on = d == 0
-    z = on[:, 0].astype(np.int64) + on[:, 1] + on[:, 2]  # (d == 0).sum(1), column by column
+    z = G.row_count(d == 0)
     apart = G.row_all(d > 0) | G.row_all(d < 0) | ((z == 1) & (G.row_all(d >= 0) | G.row_all(d <= 0)))
     return (z < 3) & ~apart
 

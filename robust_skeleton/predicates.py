@@ -37,11 +37,6 @@ def _norm3(x0, x1, x2):
     return np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
 
 
-def _count3(m: np.ndarray) -> np.ndarray:
-    """``m.sum(1)`` of an (n, 3) boolean array, column by column (no short-axis reduction)."""
-    return m[:, 0].astype(np.int64) + m[:, 1] + m[:, 2]
-
-
 def _side_parts(p1, u1, p2, u2):
     """Side product of two lines (point, direction; given by their components), its rounding
     bound and |u1 x u2|: the work of :func:`side_interval` and :func:`side_sign`, on components
@@ -109,12 +104,12 @@ def classify_stab(
     tiny = diam <= eps
     multi = (tiny | edge_on) & ((plane_dist <= eps + diam) | tiny)
     s = np.stack([_sign(*_side_parts(pc, uc, X[k], edge[k]), eps) for k in range(3)], axis=1)
-    pos = _count3(s > 0)
-    neg = _count3(s < 0)
+    pos = G.row_count(s > 0)
+    neg = G.row_count(s < 0)
     zero = s == 0
     inside = ((pos == 0) | (neg == 0)) & ~multi & ~edge_on
     zr = zero & real
-    nzr = _count3(zr)
+    nzr = G.row_count(zr)
     full = inside & (nzr == 0) & ((pos > 0) | (neg > 0))
     cls[full] = FULL
     e1 = inside & (nzr == 1)

@@ -163,7 +163,7 @@ class Tracer:
             # corners the other follows, and that edge's welded id
             c0, c1 = tris.ravel(), np.roll(tris, -1, axis=1).ravel()
             corner = np.where(sc.corner_next[c0] == c1, c0, c1)
-            w = sc.welded_edge[sc.corner_edge[corner]]
+            w = sc.corner_welded_edge[corner]
             item = np.arange(w.size)
             ok = treal.ravel() & (w >= 0)
             ok[np.flatnonzero(ok)] &= np.isin(item[ok] // 3, self.tri_ids)

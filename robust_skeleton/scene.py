@@ -206,7 +206,7 @@ class Scene:
 
     @cached_property
     def _corners_by_welded_edge(self) -> tuple[np.ndarray, np.ndarray]:
-        cw = self.welded_edge[self.corner_edge]
+        cw = self.corner_welded_edge
         order = G.argsort_stable(cw)
         return cw[order], order
 
@@ -281,9 +281,9 @@ class Scene:
         """The corners on welded edges of faces that are not degenerate: their welded edge,
         their face, and +1 where the corner starts at its welded edge's representative's first
         vertex (welded), -1 where it starts at the other."""
-        E, we = self.edges, self.welded_edge
+        E = self.edges
         c = np.arange(len(self.corner_verts))
-        cw = we[self.corner_edge]
+        cw = self.corner_welded_edge
         f = self.corner_face
         ok = (cw >= 0) & ~self.degenerate_face[f]
         c, cw, f = c[ok], cw[ok], f[ok]

@@ -602,7 +602,7 @@ def test_row_norm_is_numpy_norm_bit_for_bit():
 
 
 def test_short_axis_reductions_are_numpy_bit_for_bit():
-    """grouping.row_max/row_min/row_all/row_any/col_min/col_max give exactly numpy's reductions
+    """grouping.row_max/row_min/row_all/row_any/row_count/col_min/col_max give numpy's reductions
     (they replace them in every phase's hot loops): floats with NaN, signed zeros and infinities,
     integers, 1 to 7 columns, strided views, and empty arrays (the same shape, or the same error)."""
     from robust_skeleton import grouping as G
@@ -622,6 +622,7 @@ def test_short_axis_reductions_are_numpy_bit_for_bit():
             m = A > 0
             assert np.array_equal(G.row_all(m), m.all(axis=1))
             assert np.array_equal(G.row_any(m), m.any(axis=1))
+            assert np.array_equal(G.row_count(m), m.sum(axis=1)) and G.row_count(m).dtype == np.int64
     assert G.row_max(np.zeros((0, 2))).shape == (0,)
     assert G.row_all(np.zeros((0, 3), bool)).shape == (0,)
     assert G.row_all(np.zeros((4, 0), bool)).all() and not G.row_any(np.zeros((4, 0), bool)).any()
